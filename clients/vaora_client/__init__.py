@@ -1,0 +1,1 @@
+"""vaora-client: a thin HTTP client for vaora-service."""
