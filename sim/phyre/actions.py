@@ -1,0 +1,136 @@
+"""PHYRE ball-tier action mapping: normalised or pixel actions to a quantised ball, and INVALID rules."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+from sim.errors import BadActionError
+from sim.scene import Circle, Scene
+
+MIN_RADIUS = 2  # `phyre/action_mappers.py:147`
+MAX_RADIUS = 256 // 8  # `phyre/action_mappers.py:148`
+POSITION_SCALE = 255  # x_f = a0 * 255 (`phyre/action_mappers.py:141-156`)
+OCCLUSION_EPS = 1e-5  # `src/simulator/geometry.h:20`
+ACTION_SPACES = ("normalized", "pixel")
+
+OUT_OF_RANGE = "out_of_range"  # a component outside [0, 1] (`action_mappers.py:213-215`)
+OUTSIDE_SCENE = "outside_scene"  # ball not inside the 256x256 scene (`action_mappers.py:132-136`)
+OCCLUDES_BODY = "occludes_scene_body"  # overlaps a body, walls included (`action_simulator.py:169-174`)
+
+
+@dataclass(frozen=True, slots=True)
+class Ball:
+    """The quantised user ball in PHYRE world pixels (y up)."""
+
+    x: int
+    y: int
+    r: int
+
+
+@dataclass(frozen=True, slots=True)
+class MappedAction:
+    """A mapped action: the ball, or why it is INVALID (then `ball` may still say where it was)."""
+
+    ball: Ball | None
+    invalid_reason: str | None = None
+
+
+def _numbers(action: Sequence[float]) -> tuple[float, float, float]:
+    try:
+        values = tuple(float(v) for v in action)
+    except (TypeError, ValueError):
+        raise BadActionError(f"action must be 3 numbers [x, y, r], got {action!r:.80}") from None
+    if len(values) != 3:
+        raise BadActionError(f"action must be 3 numbers [x, y, r], got {len(values)}")
+    if not all(math.isfinite(v) for v in values):
+        raise BadActionError("action values must be finite numbers")
+    return values  # type: ignore[return-value]
+
+
+def _in_scene(x: float, y: float, r: float) -> bool:
+    return r <= x <= 256 - r and r <= y <= 256 - r
+
+
+def map_normalized(action: Sequence[float]) -> MappedAction:
+    """PHYRE's ball mapper: [x, y, r] in [0, 1]^3 -> ball; checks done on floats before quantising."""
+    a0, a1, a2 = _numbers(action)
+    if not all(0.0 <= a <= 1.0 for a in (a0, a1, a2)):
+        return MappedAction(None, OUT_OF_RANGE)
+    x_f, y_f, r_f = a0 * POSITION_SCALE, a1 * POSITION_SCALE, MIN_RADIUS + a2 * (MAX_RADIUS - MIN_RADIUS)
+    ball = Ball(int(x_f), int(y_f), round(r_f))  # truncate x, y; round half to even r (`:281-289`)
+    if not _in_scene(x_f, y_f, r_f):
+        return MappedAction(ball, OUTSIDE_SCENE)
+    return MappedAction(ball)
+
+
+def map_pixel(action: Sequence[float]) -> MappedAction:
+    """The prompt's pixel action: x, y in 0..255 on the image (y = 0 at the top), r in 2..32.
+
+    The image point goes through the one image<->world conversion (PHYRE: world y = 255 - image y);
+    the centre is truncated and r rounded like PHYRE's quantisation, then PHYRE's scene check applies.
+    """
+    x, y, r = _numbers(action)
+    if not (0 <= x <= 255 and 0 <= y <= 255 and MIN_RADIUS <= r <= MAX_RADIUS):
+        return MappedAction(None, OUT_OF_RANGE)
+    from sim.coords import ImageFrame
+
+    wx, wy = ImageFrame(256, 256).to_world(x, y)
+    ball = Ball(int(wx), int(wy), round(r))
+    if not _in_scene(ball.x, ball.y, ball.r):
+        return MappedAction(ball, OUTSIDE_SCENE)
+    return MappedAction(ball)
+
+
+def map_action(action: Sequence[float], action_space: str) -> MappedAction:
+    """Map an action of either space; unknown spaces raise BadActionError naming `action_space`."""
+    if action_space == "normalized":
+        return map_normalized(action)
+    if action_space == "pixel":
+        return map_pixel(action)
+    raise BadActionError(
+        f"unknown action_space {action_space!r}; known: {', '.join(ACTION_SPACES)}", field="action_space"
+    )
+
+
+def _segment_distance(px: float, py: float, ax: float, ay: float, bx: float, by: float) -> float:
+    dx, dy = bx - ax, by - ay
+    length2 = dx * dx + dy * dy
+    t = 0.0 if length2 == 0 else max(0.0, min(1.0, ((px - ax) * dx + (py - ay) * dy) / length2))
+    return math.hypot(px - (ax + t * dx), py - (ay + t * dy))
+
+
+def _inside(px: float, py: float, vertices: list[tuple[float, float]]) -> bool:
+    # Convex, counter-clockwise vertices: inside when left of (or on) every edge.
+    n = len(vertices)
+    for i in range(n):
+        ax, ay = vertices[i]
+        bx, by = vertices[(i + 1) % n]
+        if (bx - ax) * (py - ay) - (by - ay) * (px - ax) < 0:
+            return False
+    return True
+
+
+def occluded_body(scene: Scene, ball: Ball) -> int | None:
+    """Index of the first body the ball occludes (walls included), or None.
+
+    Polygon: centre inside, or distance to it + 1e-5 < r. Circle: centre distance + 1e-5 < r + R.
+    Exact touching is allowed (`src/simulator/image_to_box2d.cpp:210-228`, `geometry.h:146-163`).
+    """
+    for body in scene.bodies:
+        px, py = body.position
+        for shape, verts in zip(body.shapes, body.world_vertices(), strict=True):
+            if isinstance(shape, Circle):
+                if math.hypot(ball.x - px, ball.y - py) + OCCLUSION_EPS < ball.r + shape.radius:
+                    return body.index
+                continue
+            if _inside(ball.x, ball.y, verts):
+                return body.index
+            distance = min(
+                _segment_distance(ball.x, ball.y, *verts[i], *verts[(i + 1) % len(verts)])
+                for i in range(len(verts))
+            )
+            if distance + OCCLUSION_EPS < ball.r:
+                return body.index
+    return None

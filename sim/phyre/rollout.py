@@ -1,0 +1,64 @@
+"""One PHYRE action, end to end: map it, check it, simulate it, extract its Outcome."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+from sim.coords import ImageFrame
+from sim.engine import Trace
+from sim.events import build_outcome
+from sim.outcome import Action, Outcome
+from sim.phyre.actions import OCCLUDES_BODY, Ball, map_action, occluded_body
+from sim.phyre.tasks import load_scene
+from sim.phyre.world import Box2DEngine
+from sim.scene import Body, Circle, Color, Scene, ShapeType
+
+MAX_STEPS = 1000  # kMaxSteps, `src/simulator/task_utils.h:35`
+ENGINE = Box2DEngine()
+
+
+@dataclass(frozen=True, slots=True)
+class Rollout:
+    """A rollout's raw parts: the ball (None when unmappable), why it is INVALID, and the trace."""
+
+    scene: Scene
+    ball: Ball | None
+    invalid_reason: str | None
+    trace: Trace | None
+
+
+def ball_body(scene: Scene, ball: Ball) -> Body:
+    """The user ball as a scene body: RED BALL, diameter 2r (`src/simulator/creator.cpp:52-67`)."""
+    return Body(
+        index=len(scene.bodies), color=Color.RED, shape_type=ShapeType.BALL, dynamic=True,
+        shapes=(Circle(radius=float(ball.r)),), position=(float(ball.x), float(ball.y)), angle=0.0,
+        diameter=2.0 * ball.r,
+    )
+
+
+def run(task_id: str, action: Sequence[float], action_space: str, frame_every: int = 0) -> Rollout:
+    """Map, validate and simulate one action (INVALID ones are not simulated)."""
+    scene = load_scene(task_id)
+    mapped = map_action(action, action_space)
+    if mapped.invalid_reason is not None:
+        return Rollout(scene, mapped.ball, mapped.invalid_reason, None)
+    assert mapped.ball is not None
+    if occluded_body(scene, mapped.ball) is not None:
+        return Rollout(scene, mapped.ball, OCCLUDES_BODY, None)
+    trace = ENGINE.rollout(scene, ball_body(scene, mapped.ball), MAX_STEPS, frame_every)
+    return Rollout(scene, mapped.ball, None, trace)
+
+
+def outcome_of(rollout: Rollout) -> Outcome:
+    """The Outcome of a rollout, in image pixels."""
+    action = None
+    if rollout.ball is not None:
+        x, y = ImageFrame(rollout.scene.width, rollout.scene.height).to_image(rollout.ball.x, rollout.ball.y)
+        action = Action(x=x, y=y, r=float(rollout.ball.r))
+    return build_outcome(rollout.scene, action, rollout.trace, rollout.invalid_reason)
+
+
+def simulate(task_id: str, action: Sequence[float], action_space: str = "normalized") -> Outcome:
+    """Run one action and return its Outcome."""
+    return outcome_of(run(task_id, action, action_space))
