@@ -1,1 +1,80 @@
-"""vaora-client: a thin HTTP client for vaora-service."""
+"""vaora-client: a thin HTTP client for vaora-service (httpx only; imports nothing of the server)."""
+
+from ._config import (
+    DEFAULT_RETRY,
+    DEFAULT_TIMEOUT,
+    NO_RETRY,
+    USE_CLIENT_DEFAULT,
+    RetryPolicy,
+    Timeout,
+)
+from .client import AsyncClient, Client
+from .errors import (
+    BadRequestError,
+    ConnectError,
+    DecodingError,
+    HTTPStatusError,
+    ItemError,
+    MissingExtraError,
+    NotFoundError,
+    PayloadTooLargeError,
+    RateLimitedError,
+    RequestContext,
+    ServerError,
+    TimeoutError,
+    TransportError,
+    VaoraError,
+)
+from .models import (
+    COMPONENTS,
+    DQNResult,
+    Outcome,
+    OutcomeRewardItem,
+    Prompt,
+    RankedAction,
+    Readiness,
+    RemoteRewards,
+    RewardBreakdown,
+    RewardItem,
+    SimulateItem,
+    TaskInfo,
+)
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "COMPONENTS",
+    "DEFAULT_RETRY",
+    "DEFAULT_TIMEOUT",
+    "NO_RETRY",
+    "USE_CLIENT_DEFAULT",
+    "AsyncClient",
+    "BadRequestError",
+    "Client",
+    "ConnectError",
+    "DQNResult",
+    "DecodingError",
+    "HTTPStatusError",
+    "ItemError",
+    "MissingExtraError",
+    "NotFoundError",
+    "Outcome",
+    "OutcomeRewardItem",
+    "PayloadTooLargeError",
+    "Prompt",
+    "RankedAction",
+    "RateLimitedError",
+    "Readiness",
+    "RemoteRewards",
+    "RequestContext",
+    "RetryPolicy",
+    "RewardBreakdown",
+    "RewardItem",
+    "ServerError",
+    "SimulateItem",
+    "TaskInfo",
+    "Timeout",
+    "TimeoutError",
+    "TransportError",
+    "VaoraError",
+]

@@ -1,0 +1,198 @@
+"""What the client sends and what it returns: frozen value objects, decoded from JSON in `_decode`."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+__all__ = [
+    "COMPONENTS",
+    "DQNResult",
+    "Outcome",
+    "OutcomeRewardItem",
+    "Prompt",
+    "RankedAction",
+    "Readiness",
+    "RemoteRewards",
+    "RewardBreakdown",
+    "RewardItem",
+    "SimulateItem",
+    "TaskInfo",
+]
+
+# The numeric reward components, in the order of the breakdown (reward issue, "Action and gate").
+COMPONENTS = ("gated", "grounding", "placement", "collision", "p_success", "success", "format_ok", "score")
+
+
+def _drop_none(payload: dict[str, Any]) -> dict[str, Any]:
+    return {key: value for key, value in payload.items() if value is not None}
+
+
+@dataclass(frozen=True, slots=True)
+class SimulateItem:
+    """One `/simulate` item.
+
+    Args:
+        env: Environment name (`phyre`, `vtools`).
+        task_id: Task id within the environment.
+        action: The action as the service takes it, e.g. `[x, y, r]`.
+        action_space: Name of the action space; the service's default when None.
+    """
+
+    env: str
+    task_id: str
+    action: Sequence[float] | Mapping[str, Any]
+    action_space: str | None = None
+
+    def to_json(self) -> dict[str, Any]:
+        """The request body of this item."""
+        action = dict(self.action) if isinstance(self.action, Mapping) else list(self.action)
+        return _drop_none({"env": self.env, "task_id": self.task_id, "action": action,
+                           "action_space": self.action_space})
+
+
+@dataclass(frozen=True, slots=True)
+class RewardItem:
+    """One `/reward` item scored by the service's own simulation and expert.
+
+    Args:
+        env: Environment name.
+        task_id: Task id.
+        completion: The model's full text.
+        expert: `dqn`, `mc`, `sim` or `none`; the service's default when None.
+        config: Reward configuration overrides; the service's defaults when None.
+    """
+
+    env: str
+    task_id: str
+    completion: str
+    expert: str | None = None
+    config: Mapping[str, Any] | None = None
+
+    def to_json(self) -> dict[str, Any]:
+        """The request body of this item."""
+        return _drop_none({"env": self.env, "task_id": self.task_id, "completion": self.completion,
+                           "expert": self.expert, "config": None if self.config is None else dict(self.config)})
+
+
+@dataclass(frozen=True, slots=True)
+class OutcomeRewardItem:
+    """One `/reward` item scored against the caller's own outcome, with no simulation.
+
+    Args:
+        outcome: The outcome JSON (docs/outcome.md).
+        completion: The model's full text.
+        config: Reward configuration overrides.
+    """
+
+    outcome: Mapping[str, Any]
+    completion: str
+    config: Mapping[str, Any] | None = None
+
+    def to_json(self) -> dict[str, Any]:
+        """The request body of this item."""
+        return _drop_none({"outcome": dict(self.outcome), "completion": self.completion,
+                           "config": None if self.config is None else dict(self.config)})
+
+
+@dataclass(frozen=True, slots=True)
+class RewardBreakdown:
+    """The VAORA reward of one completion.
+
+    `gated` = p·(1 + r_P + r_C) and `grounding` = r_G are the two GDPO rewards; `score` = gated +
+    grounding. Missing numeric fields decode as 0.0 (see API_ASSUMPTIONS.md).
+    """
+
+    gated: float
+    grounding: float
+    placement: float
+    collision: float
+    p_success: float
+    success: bool
+    format_ok: bool
+    score: float
+    action: Any = None
+    details: Any = None
+    reward_version: str | None = None
+    raw: Mapping[str, Any] = field(default_factory=dict, repr=False, compare=False)
+
+    def component(self, name: str) -> float:
+        """One numeric component by name (one of `COMPONENTS`), as a float."""
+        if name not in COMPONENTS:
+            raise KeyError(f"unknown component {name!r}; known: {', '.join(COMPONENTS)}")
+        return float(getattr(self, name))
+
+    def to_dict(self) -> dict[str, Any]:
+        """The JSON form, as the service sent it."""
+        return dict(self.raw) if self.raw else {
+            name: getattr(self, name) for name in (*COMPONENTS, "action", "details", "reward_version")
+        }
+
+
+@dataclass(frozen=True, slots=True)
+class Outcome:
+    """A `/simulate` answer. `raw` is the outcome JSON (docs/outcome.md); the rest are shortcuts."""
+
+    status: str | None
+    invalid_reason: str | None
+    raw: Mapping[str, Any] = field(default_factory=dict, repr=False)
+
+    @property
+    def solved(self) -> bool:
+        """True when the action solved the task."""
+        return self.status == "SOLVED"
+
+
+@dataclass(frozen=True, slots=True)
+class RankedAction:
+    """One of a `/dqn` top-k: the action and its success probability."""
+
+    action: tuple[float, ...]
+    p_success: float
+
+
+@dataclass(frozen=True, slots=True)
+class DQNResult:
+    """A `/dqn` answer: p per action in input order, and the top-k when asked."""
+
+    p_success: tuple[float, ...]
+    top_k: tuple[RankedAction, ...] = ()
+
+
+@dataclass(frozen=True, slots=True)
+class TaskInfo:
+    """A `/tasks/{env}/{task_id}` answer."""
+
+    env: str
+    task_id: str
+    description: str | None
+    raw: Mapping[str, Any] = field(default_factory=dict, repr=False)
+
+
+@dataclass(frozen=True, slots=True)
+class Prompt:
+    """A `/tasks/{env}/{task_id}/prompt` answer: the appendix prompt and where its image lives."""
+
+    env: str
+    task_id: str
+    text: str
+    image_url: str | None = None
+
+
+@dataclass(frozen=True, slots=True)
+class Readiness:
+    """A `/healthz` or `/readyz` answer. `ok` is False for any non-2xx answer."""
+
+    ok: bool
+    status_code: int
+    detail: Mapping[str, Any] = field(default_factory=dict)
+
+
+@dataclass(frozen=True, slots=True)
+class RemoteRewards:
+    """A `/get_reward` answer in OpenRLHF's remote reward-model shape."""
+
+    rewards: tuple[float, ...]
+    scores: tuple[float, ...]
+    extra_logs: Mapping[str, Any] = field(default_factory=dict)
