@@ -1,1 +1,48 @@
-"""service/vaora."""
+"""VAORA rewards: parse a completion (phi), score it against a simulated Outcome (R)."""
+
+from service.vaora.config import DEFAULT_CONFIG, REWARD_VERSION, RewardConfig
+from service.vaora.grammar import CollisionClaim, PlacementClaim, SceneClaim
+from service.vaora.labels import normalize_label, soft
+from service.vaora.parse import SECTIONS, Line, Reasoning, parse, parse_action
+from service.vaora.score import (
+    Details,
+    GatedReward,
+    GroundingReward,
+    RewardBreakdown,
+    VaoraReward,
+    Verdict,
+    collision_reward,
+    gate,
+    grounding_reward,
+    placement_reward,
+    score,
+    score_reasoning,
+)
+
+__all__ = [
+    "CollisionClaim",
+    "DEFAULT_CONFIG",
+    "Details",
+    "GatedReward",
+    "GroundingReward",
+    "Line",
+    "PlacementClaim",
+    "REWARD_VERSION",
+    "Reasoning",
+    "RewardBreakdown",
+    "RewardConfig",
+    "SECTIONS",
+    "SceneClaim",
+    "VaoraReward",
+    "Verdict",
+    "collision_reward",
+    "gate",
+    "grounding_reward",
+    "normalize_label",
+    "parse",
+    "parse_action",
+    "placement_reward",
+    "score",
+    "score_reasoning",
+    "soft",
+]

@@ -1,0 +1,75 @@
+"""Weights, penalties and limits of the VAORA rewards, with their paper sections."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+# Bump when any rule, weight, penalty or limit changes (STYLE.md "service/vaora/").
+REWARD_VERSION = "vaora-reward/1.0"
+
+# Action bounds of the prompt: paper Appendix "Prompts" (PHYRE and Virtual-Tool), "x in [0, 255] ... r in [2, 32]".
+ACTION_XY_MIN = 0.0  # paper Appendix "Prompts": x, y in [0, 255]
+ACTION_XY_MAX = 255.0  # paper Appendix "Prompts": x, y in [0, 255]
+ACTION_R_MIN = 2.0  # paper Appendix "Prompts": r in [2, 32]
+ACTION_R_MAX = 32.0  # paper Appendix "Prompts": r in [2, 32]
+# Scene-answer numbers are valid in [0, 256]: the scene is 256 wide and the paper's own Virtual-Tool
+# trace (Appendix "Qualitative Results") writes `with size [256]` (issue 3, "Grounding").
+SCENE_VALUE_MIN = 0.0  # issue 3 "Grounding r_G"
+SCENE_VALUE_MAX = 256.0  # issue 3 "Grounding r_G"
+# Normalisers of the distance terms, in image pixels: paper eqs. (3) and (4) on normalised coordinates,
+# rescaled to the 256-pixel image (issue 3).
+GROUNDING_NORM = 256.0 * math.sqrt(3.0)  # paper eq. (3): sqrt(3) over (x, y, size) in [0, 1]
+CONTACT_NORM = 256.0 * math.sqrt(2.0)  # paper eq. (4): sqrt(2) over (cx, cy) in [0, 1]
+# The paper trains with at most 1280 response tokens (Appendix "Training Configurations"), a few KB of
+# text; 16 KiB keeps 3x headroom and bounds the parser's work on hostile input.
+MAX_COMPLETION_CHARS = 16_384  # paper Appendix "Training Configurations": 1280 tokens
+
+
+@dataclass(frozen=True, slots=True)
+class RewardConfig:
+    """Weights, per-item penalties and limits (paper Appendix "Hyperparameter Setting").
+
+    Each bad item costs ``w * p`` (0.1 with the defaults: 0.2 * 1/2, 0.6 * 1/6, 0.3 * 1/3).
+
+    Attributes:
+        w_grounding: w_g, weight of a grounding line's score (paper Sec. 3.2, Appendix "VAORA").
+        w_collision: w_c, weight of a matched collision line's score.
+        w_placement: w_p, weight of a placement line's score.
+        p_grounding: p_g, penalty per bad scene line, in units of w_g.
+        p_collision: p_c, penalty per bad collision line, in units of w_c.
+        p_placement: p_p, penalty per bad placement line, in units of w_p.
+        max_collision_lines: lines of ``<causal_actions_answer>`` that can score (prompt: "1-2 lines").
+        max_placement_lines: lines of ``<placement_answer>`` that can score (prompt: "1-3 lines").
+        max_completion_chars: the completion is cut to its last this-many characters before parsing.
+    """
+
+    w_grounding: float = 0.2
+    w_collision: float = 0.6
+    w_placement: float = 0.3
+    p_grounding: float = 1 / 2
+    p_collision: float = 1 / 6
+    p_placement: float = 1 / 3
+    max_collision_lines: int = 2
+    max_placement_lines: int = 3
+    max_completion_chars: int = MAX_COMPLETION_CHARS
+
+    def __post_init__(self) -> None:
+        """Reject bad parameters up front.
+
+        Raises:
+            ValueError: a weight or penalty that is negative or not finite, or a limit below 0 (1 for
+                the completion length).
+        """
+        for name in ("w_grounding", "w_collision", "w_placement", "p_grounding", "p_collision", "p_placement"):
+            value = getattr(self, name)
+            if not isinstance(value, (int, float)) or not math.isfinite(value) or value < 0:
+                raise ValueError(f"RewardConfig.{name} must be a finite number >= 0, got {value!r}")
+        for name in ("max_collision_lines", "max_placement_lines"):
+            if not isinstance(getattr(self, name), int) or getattr(self, name) < 0:
+                raise ValueError(f"RewardConfig.{name} must be an int >= 0, got {getattr(self, name)!r}")
+        if not isinstance(self.max_completion_chars, int) or self.max_completion_chars < 1:
+            raise ValueError(f"RewardConfig.max_completion_chars must be an int >= 1, got {self.max_completion_chars!r}")
+
+
+DEFAULT_CONFIG = RewardConfig()

@@ -1,0 +1,439 @@
+"""R: score a Reasoning against an Outcome (r_G, r_C, r_P, gate) into a RewardBreakdown."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any, ClassVar
+
+from service.vaora.assign import min_cost_assignment
+from service.vaora.config import (
+    CONTACT_NORM,
+    DEFAULT_CONFIG,
+    GROUNDING_NORM,
+    REWARD_VERSION,
+    SCENE_VALUE_MAX,
+    SCENE_VALUE_MIN,
+    RewardConfig,
+)
+from service.vaora.grammar import COLLIDE, COUNTER_CLOCKWISE, ROTATE, CollisionClaim, PlacementClaim, SceneClaim
+from service.vaora.labels import soft
+from service.vaora.parse import Line, Reasoning, parse
+from sim.labels import WHOLE_SCENE, relative_label, scene_label
+from sim.outcome import Event, Outcome, SceneObject, SimulationStatus
+
+# Verdict reasons (docs/reward.md lists what each means).
+MATCHED = "matched"
+UNPARSED = "unparsed"
+OUT_OF_RANGE = "out_of_range"
+NONEXISTENT = "nonexistent"
+DUPLICATE = "duplicate"
+OVER_LIMIT = "over_limit"
+NO_EVENT = "no_event"
+WRONG_TARGET = "wrong_target"
+WRONG_DIRECTION = "wrong_direction"
+NO_ACTION = "no_action"
+_VERTICAL = frozenset({"UP", "DOWN"})
+_ROTATION_SPELLINGS = {"COUNTERCLOCKWISE": COUNTER_CLOCKWISE, "ANTICLOCKWISE": COUNTER_CLOCKWISE}
+
+
+@dataclass(frozen=True, slots=True)
+class Verdict:
+    """What one answer line earned.
+
+    Attributes:
+        index: the line's position among its section's non-blank lines, from 0.
+        text: the line as written (at most 200 characters).
+        reason: `matched` or why it is bad (`unparsed`, `nonexistent`, `duplicate`, ...).
+        score: the line's score in [0, 1] before weighting; 0 unless matched.
+        match: index into `outcome.objects` (scene, placement) or `outcome.events` (collision), or None.
+    """
+
+    index: int
+    text: str
+    reason: str
+    score: float
+    match: int | None
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON form."""
+        return {"index": self.index, "text": self.text, "reason": self.reason, "score": self.score,
+                "match": self.match}
+
+
+@dataclass(frozen=True, slots=True)
+class Details:
+    """Per-line verdicts of the three answer sections, and the action's verdict.
+
+    Attributes:
+        scene: one verdict per `<scene_answer>` line.
+        collision: one verdict per `<causal_actions_answer>` line.
+        placement: one verdict per `<placement_answer>` line.
+        action: `ok`, `missing`, `unparsed`, `out_of_range` or `invalid` (the simulator rejected it).
+        truncated: only the tail of an over-long completion was read.
+    """
+
+    scene: tuple[Verdict, ...]
+    collision: tuple[Verdict, ...]
+    placement: tuple[Verdict, ...]
+    action: str
+    truncated: bool
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON form; `n_bad` counts the lines that are not `matched` in each section."""
+        return {
+            "scene": [v.to_dict() for v in self.scene],
+            "collision": [v.to_dict() for v in self.collision],
+            "placement": [v.to_dict() for v in self.placement],
+            "action": self.action,
+            "truncated": self.truncated,
+            "n_bad": {name: sum(v.reason != MATCHED for v in verdicts) for name, verdicts in
+                      (("scene", self.scene), ("collision", self.collision), ("placement", self.placement))},
+        }
+
+
+@dataclass(frozen=True, slots=True)
+class RewardBreakdown:
+    """Every component of the VAORA reward for one completion (issue 3; paper Sec. 3.2-3.3).
+
+    Attributes:
+        gated: p * (1 + r_P + r_C), the gated visual-action alignment reward; range [0, 3].
+        grounding: r_G, the visual alignment reward; range [0, 1].
+        placement: r_P; range [0, 1].
+        collision: r_C; range [0, 1].
+        p_success: the gate p in [0, 1] (the expert's probability; 0 without a valid, executed action).
+        success: the simulator solved the task.
+        format_ok: every section once, in order, nothing else.
+        action: the `<action>` as written, or None.
+        score: gated + grounding, for trainers that take one number; range [0, 4].
+        details: per-line verdicts.
+        reward_version: `REWARD_VERSION` of the rules that produced it.
+    """
+
+    gated: float
+    grounding: float
+    placement: float
+    collision: float
+    p_success: float
+    success: bool
+    format_ok: bool
+    action: tuple[float, float, float] | None
+    score: float
+    details: Details
+    reward_version: str = REWARD_VERSION
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON form, always with the same keys."""
+        return {
+            "gated": self.gated, "grounding": self.grounding, "placement": self.placement,
+            "collision": self.collision, "p_success": self.p_success, "success": self.success,
+            "format_ok": self.format_ok, "action": None if self.action is None else list(self.action),
+            "score": self.score, "details": self.details.to_dict(), "reward_version": self.reward_version,
+        }
+
+
+def score(completion: str, outcome: Outcome, config: RewardConfig = DEFAULT_CONFIG) -> RewardBreakdown:
+    """Parse a completion and score it against the outcome of its action: `score_reasoning(parse(...))`.
+
+    Args:
+        completion: the model's text (any string; never raises on it).
+        outcome: the simulator's outcome of the completion's action, with the expert's `p_success`.
+        config: weights, penalties and limits.
+
+    Returns:
+        The RewardBreakdown.
+
+    Raises:
+        ValueError: the outcome holds a non-finite coordinate (a caller's outcome must be finite).
+    """
+    return score_reasoning(parse(completion, config), outcome, config)
+
+
+def score_reasoning(reasoning: Reasoning, outcome: Outcome, config: RewardConfig = DEFAULT_CONFIG) -> RewardBreakdown:
+    """Score a parsed Reasoning: gated = p (1 + r_P + r_C), grounding = r_G, score = gated + grounding.
+
+    Args:
+        reasoning: from `parse`.
+        outcome: ground truth (objects, executed action, status, events, p_success).
+        config: weights, penalties and limits.
+
+    Returns:
+        The RewardBreakdown; `gated` in [0, 3], `grounding` in [0, 1], `score` in [0, 4].
+
+    Raises:
+        ValueError: the outcome holds a non-finite coordinate.
+    """
+    _check_finite(outcome)
+    by_name: dict[str, list[int]] = {}
+    for k, obj in enumerate(outcome.objects):
+        by_name.setdefault(_norm_name(obj.name), []).append(k)
+    r_g, scene_verdicts = grounding_reward(reasoning.scene, outcome.objects, by_name, config)
+    r_c, collision_verdicts = collision_reward(reasoning.collisions, outcome.events, by_name, config)
+    r_p, placement_verdicts = placement_reward(reasoning.placements, outcome, by_name, config)
+    invalid = outcome.status is SimulationStatus.INVALID
+    p = gate(reasoning, outcome)
+    gated = p * (1.0 + r_p + r_c)
+    action_verdict = reasoning.action_error or ("invalid" if invalid else "ok")
+    details = Details(scene_verdicts, collision_verdicts, placement_verdicts, action_verdict, reasoning.truncated)
+    return RewardBreakdown(
+        gated=gated, grounding=r_g, placement=r_p, collision=r_c, p_success=p,
+        success=outcome.status is SimulationStatus.SOLVED, format_ok=reasoning.format_ok,
+        action=reasoning.action, score=gated + r_g, details=details,
+    )
+
+
+def gate(reasoning: Reasoning, outcome: Outcome) -> float:
+    """The gate p of the visual-action rewards (paper eq. 5): the expert's success probability.
+
+    p = clamp(outcome.p_success, 0, 1); p = 0 when the action is missing, unparsable or out of range
+    (x, y in [0, 255], r in [2, 32]), when the simulator reported INVALID, or when p_success is unknown.
+    Range [0, 1].
+    """
+    p = outcome.p_success
+    if reasoning.action_error is not None or outcome.status is SimulationStatus.INVALID or p is None:
+        return 0.0
+    return _clamp(float(p)) if math.isfinite(p) else 0.0
+
+
+def grounding_reward(
+    lines: Sequence[Line[SceneClaim]], objects: Sequence[SceneObject], by_name: dict[str, list[int]],
+    config: RewardConfig = DEFAULT_CONFIG,
+) -> tuple[float, tuple[Verdict, ...]]:
+    """r_G (paper eq. 3): r_G = clamp(w_g * sum_i s_i - w_g p_g * n_bad, 0, 1); range [0, 1].
+
+    s_i = 1/2 soft(label_i, scene_label(x, y)) + 1/2 max(0, 1 - ||(x_i - x, y_i - y, d_i - size)|| / (256 sqrt 3))
+    for a line matched to a scene object of its name. Among same-named objects the first k lines of the
+    name (k = number of such objects) are assigned with the least total (x, y, size) distance. Bad lines:
+    `unparsed`, `out_of_range` (a number outside [0, 256]), `nonexistent` (name not in the scene),
+    `duplicate` (more lines of a name than objects of it).
+    """
+    verdicts: list[Verdict | None] = [None] * len(lines)
+    eligible: dict[str, list[int]] = {}
+    for k, line in enumerate(lines):
+        claim = line.claim
+        if claim is None:
+            verdicts[k] = Verdict(line.index, line.text, UNPARSED, 0.0, None)
+        elif not all(SCENE_VALUE_MIN <= v <= SCENE_VALUE_MAX for v in (claim.x, claim.y, claim.size)):
+            verdicts[k] = Verdict(line.index, line.text, OUT_OF_RANGE, 0.0, None)
+        elif claim.name not in by_name:
+            verdicts[k] = Verdict(line.index, line.text, NONEXISTENT, 0.0, None)
+        elif len(eligible.setdefault(claim.name, [])) >= len(by_name[claim.name]):
+            verdicts[k] = Verdict(line.index, line.text, DUPLICATE, 0.0, None)
+        else:
+            eligible[claim.name].append(k)
+    for name, rows in eligible.items():
+        if not rows:
+            continue
+        columns = by_name[name]
+        distances = [[_scene_distance(lines[k].claim, objects[j]) for j in columns] for k in rows]  # type: ignore[arg-type]
+        for row, col in enumerate(min_cost_assignment(distances)):
+            k, obj = rows[row], objects[columns[col]]
+            claim = lines[k].claim
+            s = 0.5 * soft(claim.label, scene_label(obj.x, obj.y)) + 0.5 * max(
+                0.0, 1.0 - distances[row][col] / GROUNDING_NORM)
+            verdicts[k] = Verdict(lines[k].index, lines[k].text, MATCHED, s, columns[col])
+    return _weighted(verdicts, config.w_grounding, config.p_grounding)
+
+
+def collision_reward(
+    lines: Sequence[Line[CollisionClaim]], events: Sequence[Event], by_name: dict[str, list[int]],
+    config: RewardConfig = DEFAULT_CONFIG,
+) -> tuple[float, tuple[Verdict, ...]]:
+    """r_C (paper eq. 4): r_C = clamp(w_c * sum_i c_i - w_c p_c * n_bad, 0, 1); range [0, 1].
+
+    A line matches an unused event of the same subject (ACTION/CHAIN) and target when: COLLIDE with a
+    direction -> equal direction; COLLIDE without -> event direction UP or DOWN; ROTATE -> equal,
+    non-null rotation. Then c_i = max(0, 1 - ||point_i - point|| / (256 sqrt 2)); among several
+    matching events the closest. Lines are taken in order; from line `max_collision_lines + 1` on they
+    are `over_limit`. Other bad lines: `unparsed`, `nonexistent` (target not in the scene), `no_event`
+    (no event of that subject), `wrong_target`, `wrong_direction`, `duplicate` (event already matched).
+    """
+    truth = [(e.subject.upper(), _norm_name(e.target), _upper(e.direction), _rotation(e.rotation), e.point)
+             for e in events]
+    known = set(by_name).union(t[1] for t in truth)
+    used: set[int] = set()
+    verdicts: list[Verdict | None] = []
+    for k, line in enumerate(lines):
+        claim = line.claim
+        reason, best, best_score = UNPARSED, None, 0.0
+        if k >= config.max_collision_lines:
+            reason = OVER_LIMIT
+        elif claim is not None:
+            same = [j for j, t in enumerate(truth) if t[0] == claim.subject and t[1] == claim.target]
+            fits = [j for j in same if _fits(claim, truth[j][2], truth[j][3])]
+            free = [j for j in fits if j not in used]
+            if claim.target not in known:
+                reason = NONEXISTENT
+            elif not any(t[0] == claim.subject for t in truth):
+                reason = NO_EVENT
+            elif not same:
+                reason = WRONG_TARGET
+            elif not fits:
+                reason = WRONG_DIRECTION
+            elif not free:
+                reason = DUPLICATE
+            else:
+                for j in free:
+                    px, py = truth[j][4]
+                    c = max(0.0, 1.0 - math.hypot(claim.x - px, claim.y - py) / CONTACT_NORM)
+                    if best is None or c > best_score:
+                        best, best_score = j, c
+                used.add(best)  # type: ignore[arg-type]
+                reason = MATCHED
+        verdicts.append(Verdict(line.index, line.text, reason, best_score if reason == MATCHED else 0.0,
+                                best if reason == MATCHED else None))
+    return _weighted(verdicts, config.w_collision, config.p_collision)
+
+
+def placement_reward(
+    lines: Sequence[Line[PlacementClaim]], outcome: Outcome, by_name: dict[str, list[int]],
+    config: RewardConfig = DEFAULT_CONFIG,
+) -> tuple[float, tuple[Verdict, ...]]:
+    """r_P (paper eq. 5): r_P = clamp(w_p * sum_i soft(label_i, true_i) - w_p p_p * n_bad, 0, 1); range [0, 1].
+
+    true_i = scene_label(action centre) for WHOLE SCENE, else relative_label(action centre, bbox) of an
+    object of that name; several lines naming one object name are assigned to distinct objects of it
+    with the best total score (one line: the best-scoring object). r_P = 0 when no action was executed
+    (no action, or INVALID). Bad lines: `unparsed`, `nonexistent` (REF not in the scene), `duplicate`
+    (more lines naming a REF than it has objects; WHOLE SCENE once), `over_limit` (line
+    `max_placement_lines + 1` on).
+    """
+    action = outcome.action
+    executed = action is not None and outcome.status is not SimulationStatus.INVALID
+    verdicts: list[Verdict | None] = [None] * len(lines)
+    eligible: dict[str, list[int]] = {}
+    for k, line in enumerate(lines):
+        claim = line.claim
+        if k >= config.max_placement_lines:
+            verdicts[k] = Verdict(line.index, line.text, OVER_LIMIT, 0.0, None)
+        elif claim is None:
+            verdicts[k] = Verdict(line.index, line.text, UNPARSED, 0.0, None)
+        elif claim.reference != WHOLE_SCENE and claim.reference not in by_name:
+            verdicts[k] = Verdict(line.index, line.text, NONEXISTENT, 0.0, None)
+        elif len(eligible.setdefault(claim.reference, [])) >= len(by_name.get(claim.reference, (None,))):
+            verdicts[k] = Verdict(line.index, line.text, DUPLICATE, 0.0, None)
+        else:
+            eligible[claim.reference].append(k)
+    if not executed:
+        for rows in eligible.values():
+            for k in rows:
+                verdicts[k] = Verdict(lines[k].index, lines[k].text, NO_ACTION, 0.0, None)
+        return 0.0, tuple(verdicts)  # type: ignore[arg-type]
+    ax, ay = action.x, action.y  # type: ignore[union-attr]
+    for ref, rows in eligible.items():
+        if not rows:
+            continue
+        if ref == WHOLE_SCENE:
+            k = rows[0]
+            s = soft(lines[k].claim.label, scene_label(ax, ay))  # type: ignore[union-attr]
+            verdicts[k] = Verdict(lines[k].index, lines[k].text, MATCHED, s, None)
+            continue
+        columns = by_name[ref]
+        truths = [relative_label(ax, ay, outcome.objects[j].bbox) for j in columns]
+        scores = [[soft(lines[k].claim.label, t) for t in truths] for k in rows]  # type: ignore[union-attr]
+        for row, col in enumerate(min_cost_assignment([[1.0 - s for s in r] for r in scores])):
+            k = rows[row]
+            verdicts[k] = Verdict(lines[k].index, lines[k].text, MATCHED, scores[row][col], columns[col])
+    return _weighted(verdicts, config.w_placement, config.p_placement)
+
+
+class VaoraReward:
+    """A trainer reward (TRL/verl style): `score` of each completion against its outcome. Picklable.
+
+    Call as `reward(completions, outcomes=outcomes)`; extra keyword arguments are ignored. Subclasses
+    pick another component of the breakdown (`GatedReward`, `GroundingReward`, the two GDPO rewards).
+    """
+
+    __name__ = "vaora_reward"
+    component: ClassVar[str] = "score"
+
+    def __init__(self, config: RewardConfig = DEFAULT_CONFIG) -> None:
+        """Args: config: weights, penalties and limits."""
+        self.config = config
+
+    def __call__(self, completions: Sequence[str], outcomes: Sequence[Outcome], **_: object) -> list[float]:
+        """One float per completion, in order.
+
+        Raises:
+            ValueError: completions and outcomes differ in length.
+        """
+        return [getattr(b, self.component) for b in self.breakdowns(completions, outcomes)]
+
+    def breakdowns(self, completions: Sequence[str], outcomes: Sequence[Outcome]) -> list[RewardBreakdown]:
+        """The full breakdown of each completion, in order."""
+        return [score(c, o, self.config) for c, o in zip(completions, outcomes, strict=True)]
+
+    def __repr__(self) -> str:
+        return f"{type(self).__name__}({self.config!r})"
+
+    def __eq__(self, other: object) -> bool:
+        return type(other) is type(self) and other.config == self.config  # type: ignore[attr-defined]
+
+    def __hash__(self) -> int:
+        return hash((type(self).__qualname__, self.config))
+
+
+class GatedReward(VaoraReward):
+    """The gated visual-action alignment reward p (1 + r_P + r_C) of each completion; range [0, 3]."""
+
+    __name__ = "vaora_gated"
+    component: ClassVar[str] = "gated"
+
+
+class GroundingReward(VaoraReward):
+    """The visual alignment reward r_G of each completion; range [0, 1]."""
+
+    __name__ = "vaora_grounding"
+    component: ClassVar[str] = "grounding"
+
+
+def _weighted(verdicts: Sequence[Verdict | None], weight: float, penalty: float) -> tuple[float, tuple[Verdict, ...]]:
+    """clamp(w * sum(matched scores) - w * p * n_bad, 0, 1) and the verdicts."""
+    total, bad = 0.0, 0
+    for v in verdicts:
+        if v.reason == MATCHED:  # type: ignore[union-attr]
+            total += v.score  # type: ignore[union-attr]
+        else:
+            bad += 1
+    return _clamp(weight * total - weight * penalty * bad), tuple(verdicts)  # type: ignore[arg-type]
+
+
+def _clamp(value: float) -> float:
+    return 0.0 if value <= 0.0 else (1.0 if value >= 1.0 else value)
+
+
+def _scene_distance(claim: SceneClaim, obj: SceneObject) -> float:
+    return math.sqrt((claim.x - obj.x) ** 2 + (claim.y - obj.y) ** 2 + (claim.size - obj.size) ** 2)
+
+
+def _fits(claim: CollisionClaim, direction: str | None, rotation: str | None) -> bool:
+    if claim.kind == ROTATE:
+        return rotation is not None and rotation == claim.rotation
+    if claim.kind == COLLIDE and claim.direction is not None:
+        return direction == claim.direction
+    return direction in _VERTICAL
+
+
+def _norm_name(name: str) -> str:
+    return " ".join(name.upper().replace("-", " ").replace("_", " ").split())
+
+
+def _upper(value: str | None) -> str | None:
+    return None if value is None else value.strip().upper()
+
+
+def _rotation(value: str | None) -> str | None:
+    if value is None:
+        return None
+    upper = value.strip().upper()
+    return _ROTATION_SPELLINGS.get(upper, upper)
+
+
+def _check_finite(outcome: Outcome) -> None:
+    values = [v for o in outcome.objects for v in (o.x, o.y, o.size, *o.bbox)]
+    values += [v for e in outcome.events for v in e.point]
+    if outcome.action is not None:
+        values += [outcome.action.x, outcome.action.y]
+    if not all(math.isfinite(v) for v in values):
+        raise ValueError("outcome holds a non-finite coordinate; objects, events and action must be finite")
