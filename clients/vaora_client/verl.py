@@ -1,0 +1,109 @@
+"""verl adapter: an async `compute_score` for `reward.custom_reward_function` (verl 0.9 reward loop)."""
+
+from __future__ import annotations
+
+import asyncio
+import weakref
+from collections.abc import Mapping
+from typing import Any
+
+from ._coalesce import DEFAULT_LINGER_S, RewardCoalescer
+from ._config import DEFAULT_MAX_BATCH_SIZE, RetryPolicy, Timeout, url_from_env
+from .client import AsyncClient
+from .errors import ItemError, VaoraError
+from .models import RewardItem
+
+__all__ = ["GDPO_REWARD_KEYS", "RESULT_KEYS", "compute_score"]
+
+# Every result dict has exactly these keys (verl stacks each key across the batch into reward_extra_info).
+RESULT_KEYS = ("score", "gated", "grounding", "placement", "collision", "p_success", "success", "format_ok",
+               "error")
+GDPO_REWARD_KEYS = ("gated", "grounding")  # algorithm.gdpo_reward_keys: the two GDPO rewards (reward issue)
+DEFAULT_ENV = "phyre"  # used when neither extra_info["env"] nor data_source ("vaora/<env>") names one
+DATA_SOURCE_PREFIX = "vaora/"  # data_source written by `vaora-client dataset`
+
+_COALESCERS: weakref.WeakKeyDictionary[asyncio.AbstractEventLoop, dict[tuple, RewardCoalescer]] = (
+    weakref.WeakKeyDictionary()
+)
+
+
+def _coalescer(url: str, timeout_s: float | None, max_batch_size: int, linger_s: float) -> RewardCoalescer:
+    loop = asyncio.get_running_loop()
+    per_loop = _COALESCERS.setdefault(loop, {})
+    key = (url, timeout_s, max_batch_size, linger_s)
+    if key not in per_loop:
+        timeout = Timeout(read=timeout_s) if timeout_s else Timeout()
+        retry = RetryPolicy(total=max(120.0, 2 * (timeout_s or 0)))
+        client = AsyncClient(url, timeout=timeout, retry=retry, max_batch_size=max_batch_size)
+        per_loop[key] = RewardCoalescer(client, max_batch_size=max_batch_size, linger_s=linger_s)
+    return per_loop[key]
+
+
+def _env(data_source: str, extra_info: Mapping[str, Any]) -> str:
+    if extra_info.get("env"):
+        return str(extra_info["env"])
+    if data_source and data_source.startswith(DATA_SOURCE_PREFIX):
+        return data_source[len(DATA_SOURCE_PREFIX):]
+    return DEFAULT_ENV
+
+
+def _failed(message: str) -> dict[str, float | bool | str]:
+    return {"score": 0.0, "gated": 0.0, "grounding": 0.0, "placement": 0.0, "collision": 0.0,
+            "p_success": 0.0, "success": False, "format_ok": False, "error": message}
+
+
+async def compute_score(
+    data_source: str,
+    solution_str: str,
+    ground_truth: Any,
+    extra_info: Mapping[str, Any] | None = None,
+    *,
+    url: str | None = None,
+    expert: str | None = None,
+    timeout_s: float | None = None,
+    max_batch_size: int = DEFAULT_MAX_BATCH_SIZE,
+    linger_s: float = DEFAULT_LINGER_S,
+    raise_on_error: bool = False,
+    **kwargs: Any,
+) -> dict[str, float | bool | str]:
+    """Score one verl rollout with the service; concurrent calls on a loop share batched requests.
+
+    The task id is `extra_info["task_id"]` (else `ground_truth`); the environment is `extra_info["env"]`,
+    else `data_source` minus `vaora/`, else `phyre`. The keyword arguments come from
+    `reward.custom_reward_function.reward_kwargs`; anything verl adds (e.g. `reward_router_address`)
+    is ignored.
+
+    Args:
+        data_source: verl's data_source column, e.g. `vaora/phyre`.
+        solution_str: The decoded response.
+        ground_truth: `reward_model.ground_truth` (the task id, as `vaora-client dataset` writes it).
+        extra_info: verl's extra_info column (`task_id`, `env`, ...).
+        url: Service URL; `$VAORA_URL`, then http://127.0.0.1:8000.
+        expert: `dqn`, `mc`, `sim` or `none`; the service default when None.
+        timeout_s: Read timeout per batch request.
+        max_batch_size: Items per HTTP request.
+        linger_s: How long a batch waits for more rollouts.
+        raise_on_error: Raise VaoraError instead of returning a zero score with `error` set.
+
+    Returns:
+        `RESULT_KEYS` for every sample: the breakdown's numbers (`score` = gated + grounding) and
+        `error` = "" — or, when the service failed for this sample, zeros and the error text.
+    """
+    del kwargs
+    info = extra_info or {}
+    task_id = info.get("task_id", ground_truth)
+    item = RewardItem(env=_env(data_source, info), task_id=str(task_id), completion=solution_str, expert=expert)
+    coalescer = _coalescer(url_from_env(url), timeout_s, max_batch_size, linger_s)
+    try:
+        result = await coalescer.score(item)
+    except VaoraError as exc:
+        if raise_on_error:
+            raise
+        return _failed(f"{type(exc).__name__}: {exc.message}")
+    if isinstance(result, ItemError):
+        if raise_on_error:
+            raise result
+        return _failed(f"ItemError[{result.code}]: {result.message}")
+    return {"score": result.score, "gated": result.gated, "grounding": result.grounding,
+            "placement": result.placement, "collision": result.collision, "p_success": result.p_success,
+            "success": result.success, "format_ok": result.format_ok, "error": ""}
