@@ -65,6 +65,19 @@ def moment_for_segment(mass: float, a: Point, b: Point) -> float:
     return mass * (((b[0] - a[0]) ** 2 + (b[1] - a[1]) ** 2) / 12 + (ox * ox + oy * oy))
 
 
+def compound_frame(polys: tuple[Poly, ...], density: float) -> tuple[Point, float, float]:
+    """main.js:918-960 dynamic `PGCompound`: (centre of mass, mass, moment) of convex pieces."""
+    cents = [centroid_for_poly(p) for p in polys]
+    areas = [area_for_poly(recenter(p)) for p in polys]
+    total = sum(areas)
+    gx = sum(c[0] * a for c, a in zip(cents, areas, strict=True)) / total
+    gy = sum(c[1] * a for c, a in zip(cents, areas, strict=True)) / total
+    moment = 0.0
+    for p, c, a in zip(polys, cents, areas, strict=True):
+        moment += moment_for_poly(density * a, recenter(p), (c[0] - gx, c[1] - gy))
+    return (gx, gy), total * density, moment
+
+
 def _is_left(s: Point, e: Point, t: Point) -> bool:
     return (e[0] - s[0]) * (t[1] - s[1]) - (e[1] - s[1]) * (t[0] - s[0]) > 0
 

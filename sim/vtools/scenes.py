@@ -9,6 +9,7 @@ from functools import cache
 from sim.scene import Body, Circle, Color, Goal, Polygon, Scene, ShapeType
 from sim.vtools.geometry import (
     Poly,
+    compound_frame,
     area_for_poly,
     centroid_for_poly,
     moment_for_circle,
@@ -78,19 +79,6 @@ def _size(shapes: tuple, position: tuple[float, float]) -> float:
     probe = Body(0, Color.BLACK, ShapeType.UNDEFINED, False, shapes, position, 0.0, 0.0)
     x0, y0, x1, y1 = probe.bbox()
     return max(x1 - x0, y1 - y0)
-
-
-def compound_frame(polys: tuple[Poly, ...], density: float) -> tuple[tuple[float, float], float, float]:
-    """main.js:918-960 dynamic `PGCompound`: (centre of mass, mass, moment) of convex pieces."""
-    cents = [centroid_for_poly(p) for p in polys]
-    areas = [area_for_poly(recenter(p)) for p in polys]
-    total = sum(areas)
-    gx = sum(c[0] * a for c, a in zip(cents, areas, strict=True)) / total
-    gy = sum(c[1] * a for c, a in zip(cents, areas, strict=True)) / total
-    moment = 0.0
-    for p, c, a in zip(polys, cents, areas, strict=True):
-        moment += moment_for_poly(density * a, recenter(p), (c[0] - gx, c[1] - gy))
-    return (gx, gy), total * density, moment
 
 
 def _body(index: int, name: str, obj: dict, defaults: dict, color: Color) -> tuple[Body, BodyPhysics]:

@@ -1,0 +1,67 @@
+"""Virtual Tools (Allen, Smith & Tenenbaum 2020) on pymunk 7: levels, tools, rollouts, pictures, prompt."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+from sim import render
+from sim.outcome import Outcome
+from sim.scene import Scene
+from sim.vtools.levels import SPLITS, TOOL_NAMES, level, task_ids
+from sim.vtools.prompt import prompt_text
+from sim.vtools.rollout import ACTION_SPACES, read_action, run, simulate
+from sim.vtools.scenes import scene as level_scene
+from sim.vtools.tools import tool_body
+
+GIF_FRAME_EVERY = 2  # one GIF frame per 0.2 s of game clock (50 ms each: 4x speed)
+
+__all__ = ["TOOL_NAMES", "VToolsEnvironment", "simulate"]
+
+
+class VToolsEnvironment:
+    """The Virtual Tools game as an `sim.registry.Environment` (task ids are level names)."""
+
+    name = "vtools"
+    action_spaces = ACTION_SPACES
+
+    def task_ids(self, split: str | None = None) -> tuple[str, ...]:
+        """The 18 Original levels (None or "original"), or the 10 "validation" levels."""
+        return task_ids(split)
+
+    def splits(self) -> tuple[str, ...]:
+        """Split names: original, validation."""
+        return SPLITS
+
+    def scene(self, task_id: str) -> Scene:
+        """The initial scene, with the paper's colour remap."""
+        return level_scene(task_id)
+
+    def simulate(
+        self, task_id: str, action: Sequence[float], action_space: str, tool: str | None = None
+    ) -> Outcome:
+        """Place `tool` (obj1, obj2, obj3; default obj1) at `action` and run the level for 20 s."""
+        return simulate(task_id, action, action_space, tool)
+
+    def render_png(
+        self, task_id: str, action: Sequence[float] | None = None, action_space: str | None = None,
+        tool: str | None = None,
+    ) -> bytes:
+        """The initial scene as a 256x256 PNG (remapped colours, dark-grey block zones), tool if given."""
+        scene = level_scene(task_id)
+        if action is None:
+            return render.png(scene)
+        placed = read_action(scene, action, action_space or "world", tool)
+        return render.png(scene, tool_body(scene, task_id, placed.tool, placed.x, placed.y))
+
+    def render_gif(
+        self, task_id: str, action: Sequence[float], action_space: str, tool: str | None = None
+    ) -> bytes:
+        """The rollout as an animated GIF (the initial scene with the tool when it is INVALID)."""
+        rollout = run(task_id, action, action_space, tool, frame_every=GIF_FRAME_EVERY)
+        if rollout.trace is None:
+            return render.gif(rollout.scene, rollout.body, ())
+        return render.gif(rollout.scene, rollout.body, rollout.trace.frames)
+
+    def prompt(self, task_id: str, tool: str | None = None) -> str:
+        """The appendix Virtual-Tool prompt with `<RED_OBJECT_SHAPE>` filled in for `tool`."""
+        return prompt_text(level(task_id), tool)

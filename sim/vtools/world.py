@@ -1,0 +1,267 @@
+"""The pymunk 7 engine behind the seam: PhysicsGaming's world and goal rules (main.js, cp.js 6.1.2)."""
+
+from __future__ import annotations
+
+import math
+
+import pymunk
+
+from sim.engine import Collision, Frame, Motion, Trace
+from sim.scene import Body, Circle, Scene
+from sim.vtools.geometry import compound_frame
+from sim.vtools.scenes import BodyPhysics, GoalRule
+
+STEP_TIME = 0.1  # toolpicker_js.py ToolPicker(basicTimestep=0.1): one game step
+SUB_DT = 0.01  # every level's world.bts (ToolPicker worldTimestep=0.01)
+SUBSTEPS = 11  # main.js:1459 PGWorld.step: floor(0.1/0.01) = 10, plus remtime = bts % t = 0.01
+MAX_TIME = 20.0  # js_contexts.py:39 runGW stops once t >= maxtime (ToolPicker maxTime=20)
+ITERATIONS = 10  # cp.js:3623 Space: iterations = 10
+COLLISION_SLOP = 0.1  # cp.js:3647 collisionSlop
+COLLISION_BIAS = (1 - 0.1) ** 60  # cp.js:3652 collisionBias = pow(1 - 0.1, 60)
+COLLISION_PERSISTENCE = 3  # cp.js:3656 collisionPersistence
+SLEEP_TIME = math.inf  # cp.js:3641 sleepTimeThreshold = Infinity: no sleeping in PhysicsGaming
+TOOL_DENSITY = 1.0  # js_contexts.py:320 addTool: density 1
+TOOL_FRICTION = 0.5  # constants.py / level defaults: the tool takes the world's default friction
+TOOL_ELASTICITY = 0.5  # constants.py / level defaults: and default elasticity
+MOVE_EPS = 0.5  # world units a goal body must leave its start pose by to count as moving (chain)
+
+CT_SOLID, CT_GOAL_OBJECT, CT_REGION, CT_ACTION = 1, 2, 3, 4
+
+
+def max_steps() -> int:
+    """Game steps of a full rollout: runGW adds 0.1 to t until t >= 20 in doubles (200)."""
+    t, n = 0.0, 0
+    while t < MAX_TIME:
+        t += STEP_TIME
+        n += 1
+    return n
+
+
+class _Rule:
+    """main.js `PGCond_SpecificInGoal`, `PGCond_ManyInGoal`, `PGCond_SpecificTouch` timers."""
+
+    __slots__ = ("kind", "duration", "names", "region_shape", "time", "tin", "inside")
+
+    def __init__(self, rule: GoalRule, region_shape: pymunk.Shape | None) -> None:
+        self.kind = rule.kind
+        self.duration = rule.duration
+        self.region_shape = region_shape
+        self.time = 0.0
+        self.tin = 0.0
+        self.inside: list[pymunk.Shape] = []
+
+    def begin(self, arbiter: pymunk.Arbiter, space: pymunk.Space, data: object) -> None:
+        shape = arbiter.shapes[0]
+        if self.kind == "many":
+            if shape not in self.inside:
+                self.inside.append(shape)
+                if len(self.inside) == 1:
+                    self.tin = self.time
+        else:
+            self.tin = self.time
+        if self.kind != "touch":
+            arbiter.process_collision = False  # main.js sgbeg returns false
+
+    def separate(self, arbiter: pymunk.Arbiter, space: pymunk.Space, data: object) -> None:
+        shape = arbiter.shapes[0]
+        if shape.body is None:  # the space is being freed after the rollout
+            return
+        if self.kind == "many":
+            if shape in self.inside:
+                self.inside.remove(shape)
+                if not self.inside:
+                    self.tin = 0.0
+        elif self.kind == "touch":
+            self.tin = 0.0
+        elif self.region_shape is not None:
+            # main.js:1172: reset only if the object's centre has left the goal area.
+            if self.region_shape.point_query(shape.body.position).distance > 0:
+                self.tin = 0.0
+
+    def won(self) -> bool:
+        # main.js:1192 remainingTime: max(dur - (time - tin), 0) === 0, with tin === 0 as "out".
+        return self.tin != 0 and max(self.duration - (self.time - self.tin), 0) == 0
+
+
+class _Contacts:
+    """The action body's first touches: which bodies, and the first non-wall one in detail."""
+
+    __slots__ = ("index_of", "walls", "action", "step", "first", "first_step", "pending", "hit")
+
+    def __init__(self, index_of: dict[pymunk.Shape, int], walls: set[int], action: pymunk.Body) -> None:
+        self.index_of = index_of
+        self.walls = walls
+        self.action = action
+        self.step = 0
+        self.first: set[int] = set()
+        self.first_step: int | None = None
+        self.pending: tuple | None = None
+        self.hit: Collision | None = None
+
+    def begin(self, arbiter: pymunk.Arbiter, space: pymunk.Space, data: object) -> None:
+        other = arbiter.shapes[1]
+        if other.sensor:
+            return
+        index = self.index_of[other]
+        if self.first_step is None or self.first_step == self.step:
+            self.first_step = self.step
+            self.first.add(index)
+        if self.hit is None and self.pending is None and index not in self.walls:
+            body = other.body
+            target = body if body.body_type == pymunk.Body.DYNAMIC else self.action
+            points = arbiter.contact_point_set.points
+            point = tuple(points[0].point_a) if points else tuple(self.action.position)
+            self.pending = (index, point, target, tuple(target.velocity), target.angular_velocity,
+                            tuple(self.action.velocity))
+
+    def settle(self) -> None:
+        index, point, target, v0, w0, incoming = self.pending
+        v1 = target.velocity
+        self.hit = Collision(
+            step=self.step, body=index, point=(float(point[0]), float(point[1])),
+            velocity_change=(v1[0] - v0[0], v1[1] - v0[1]),
+            spin_change=target.angular_velocity - w0, incoming=incoming,
+        )
+        self.pending = None
+
+
+def _space(gravity: float) -> pymunk.Space:
+    space = pymunk.Space()
+    space.gravity = (0.0, -gravity)
+    space.iterations = ITERATIONS
+    space.collision_slop = COLLISION_SLOP
+    space.collision_bias = COLLISION_BIAS
+    space.collision_persistence = COLLISION_PERSISTENCE
+    space.sleep_time_threshold = SLEEP_TIME
+    return space
+
+
+class PymunkEngine:
+    """Chipmunk 7 (pymunk 7) standing in for chipmunk-js 6.1.2; see the module constants."""
+
+    def rollout(
+        self, scene: Scene, action_body: Body | None, max_steps: int, frame_every: int = 0
+    ) -> Trace:
+        """Simulate one rollout (Engine Protocol). Steps are 0.1 s game steps of 11 sub-steps."""
+        physics: tuple[BodyPhysics, ...] = scene.extra["physics"]
+        rule_spec: GoalRule = scene.extra["rule"]
+        space = _space(scene.extra["gravity"])
+        static = space.static_body
+        goal_objects = set(rule_spec.objects)
+        index_of: dict[pymunk.Shape, int] = {}
+        bodies: list[pymunk.Body | None] = []
+        region_shape: pymunk.Shape | None = None
+        for body, phys in zip(scene.bodies, physics, strict=True):
+            if phys.kind == "Block":
+                bodies.append(None)  # block zones only matter for placement (tools.py)
+                continue
+            if body.dynamic:
+                pb = pymunk.Body(phys.mass, phys.moment)
+                pb.position = body.position
+                pb.angle = body.angle
+                space.add(pb)
+                owner, offset = pb, (0.0, 0.0)
+            else:
+                pb, owner, offset = None, static, body.position
+            bodies.append(pb)
+            ctype = CT_GOAL_OBJECT if body.index in goal_objects else CT_SOLID
+            if rule_spec.kind == "touch" and body.index == rule_spec.region:
+                ctype = CT_REGION
+            for shape in body.shapes:
+                if isinstance(shape, Circle):
+                    ps: pymunk.Shape = pymunk.Circle(owner, shape.radius, offset)
+                else:
+                    ps = pymunk.Poly(owner, [(x + offset[0], y + offset[1]) for x, y in shape.vertices])
+                ps.friction = phys.friction
+                ps.elasticity = phys.elasticity
+                ps.collision_type = ctype
+                if body.sensor:
+                    ps.sensor = True
+                    if body.index == rule_spec.region:
+                        ps.collision_type = CT_REGION
+                        region_shape = ps
+                    else:
+                        continue
+                index_of[ps] = body.index
+                space.add(ps)
+            if phys.sensor is not None and body.index == rule_spec.region:
+                ps = pymunk.Poly(owner, [(x + offset[0], y + offset[1]) for x, y in phys.sensor])
+                ps.sensor = True
+                ps.collision_type = CT_REGION
+                region_shape = ps
+                index_of[ps] = body.index
+                space.add(ps)
+        rule = _Rule(rule_spec, region_shape)
+        space.on_collision(CT_GOAL_OBJECT, CT_REGION, begin=rule.begin, separate=rule.separate)
+        contacts = None
+        action = None
+        if action_body is not None:
+            polys = tuple(tuple(v) for v in action_body.world_vertices())
+            (gx, gy), mass, moment = compound_frame(polys, TOOL_DENSITY)
+            action = pymunk.Body(mass, moment)
+            action.position = (gx, gy)
+            space.add(action)
+            for poly in polys:
+                ps = pymunk.Poly(action, [(x - gx, y - gy) for x, y in poly])
+                ps.friction = TOOL_FRICTION
+                ps.elasticity = TOOL_ELASTICITY
+                ps.collision_type = CT_ACTION
+                index_of[ps] = action_body.index
+                space.add(ps)
+            walls = {b.index for b in scene.bodies if b.is_wall}
+            contacts = _Contacts(index_of, walls, action)
+            space.on_collision(CT_ACTION, None, begin=contacts.begin)
+        return _run(space, rule, contacts, bodies, action, scene, max_steps, frame_every)
+
+
+def _poses(bodies: list[pymunk.Body | None], scene: Scene, action: pymunk.Body | None) -> tuple:
+    out = []
+    for body, pb in zip(scene.bodies, bodies, strict=True):
+        if pb is None:
+            out.append((body.position[0], body.position[1], body.angle))
+        else:
+            out.append((pb.position[0], pb.position[1], pb.angle))
+    if action is not None:
+        out.append((action.position[0], action.position[1], action.angle))
+    return tuple(out)
+
+
+def _run(space: pymunk.Space, rule: _Rule, contacts: _Contacts | None, bodies: list,
+         action: pymunk.Body | None, scene: Scene, max_steps: int, frame_every: int) -> Trace:
+    goal_index = scene.goal.body1
+    goal = bodies[goal_index]
+    start = scene.bodies[goal_index].position
+    chain: Motion | None = None
+    frames: list[Frame] = []
+    if frame_every > 0:
+        frames.append(Frame(0, _poses(bodies, scene, action)))
+    step = space.step
+    solved = False
+    n = 0
+    for n in range(1, max_steps + 1):
+        rule.time += STEP_TIME  # main.js:1462: the clock moves before the sub-steps
+        if contacts is not None:
+            contacts.step = n
+            for _ in range(SUBSTEPS):
+                step(SUB_DT)
+                if contacts.pending is not None:
+                    contacts.settle()
+        else:
+            for _ in range(SUBSTEPS):
+                step(SUB_DT)
+        if chain is None and goal is not None:
+            p = goal.position
+            if math.hypot(p[0] - start[0], p[1] - start[1]) > MOVE_EPS:
+                chain = Motion(n, (p[0], p[1]), tuple(goal.velocity), goal.angular_velocity)
+        solved = rule.won()
+        if frame_every > 0 and (n % frame_every == 0 or solved or n == max_steps):
+            frames.append(Frame(n, _poses(bodies, scene, action)))
+        if solved:
+            break
+    return Trace(
+        steps=n, solved=solved,
+        first_contact=tuple(sorted(contacts.first)) if contacts else (),
+        first_contact_step=contacts.first_step if contacts else None,
+        first_collision=contacts.hit if contacts else None,
+        chain=chain, frames=tuple(frames),
+    )
