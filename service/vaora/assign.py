@@ -31,10 +31,10 @@ def min_cost_assignment(cost: list[list[float]]) -> list[int]:
     m = len(cost[0])
     if n > m or any(len(row) != m for row in cost):
         raise ValueError(f"need an n x m cost matrix with n <= m, got {n} rows of lengths {[len(r) for r in cost]}")
-    cost = [[c if math.isfinite(c) else _BIG for c in row] for row in cost]
     if n == 1:
-        row = cost[0]
-        return [min(range(m), key=row.__getitem__)]
+        row = [c if math.isfinite(c) else _BIG for c in cost[0]]
+        return [0] if m == 1 else [min(range(m), key=row.__getitem__)]
+    cost = [[c if math.isfinite(c) else _BIG for c in row] for row in cost]
     if math.perm(m, n) <= MAX_ENUMERATED:
         best: tuple[int, ...] = ()
         best_cost = math.inf

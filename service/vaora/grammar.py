@@ -43,6 +43,26 @@ _CHAIN_STOPS = frozenset({"STOPPED", "DEFLECTED", "BLOCKED"})
 _PUSH_VERBS = frozenset({"PUSH", "MOVE", "SEND", "DRIVE"})
 _TURN_VERBS = frozenset({"ROTATE", "TILT", "SPIN", "TURN"})
 
+# Fast paths: the prompt's exact line styles (upper-cased). Each piece is followed by a character it
+# cannot contain, so matching is linear. A line they miss goes to the token matcher, which accepts
+# everything they accept with the same result (tests/test_vaora_parse.py checks this).
+_N = r"[A-Z]+(?: [A-Z]+)*"
+_L = r"[A-Z]+(?:[-_ ][A-Z]+)?"
+_NUM = r"-?\d+(?:\.\d+)?"
+_SCENE_FAST = re.compile(rf"\[({_N})\] IS AT \[({_L})\] \[({_NUM}), ({_NUM})\] WITH SIZE \[({_NUM})\]\.?")
+_RED_FAST = re.compile(
+    rf"THE \[({_N})\] SHOULD \[([A-Z]+(?: WITH)?)\] THE \[({_N})\] AT (?:THE CONTACT POINT |POINT )?"
+    rf"\[({_NUM}), ({_NUM})\](?: TO PUSH IT TOWARDS \[([A-Z]+)\]| TO ROTATE IT \[([A-Z]+(?:-[A-Z]+)?)\])?\.?"
+)
+_CHAIN_FAST = re.compile(
+    rf"THE CHAIN ACTIONS CAUSE THE \[({_N})\] TO (?:MOVE \[([A-Z]+(?:-[A-Z]+)?)\]|BE \[([A-Z]+)\]) "
+    rf"AT POINT \[({_NUM}), ({_NUM})\]\.?"
+)
+_PLACEMENT_FAST = re.compile(rf"\[({_N})\] IS LOCATED AT THE \[({_L})\] OF THE \[({_N})\]\.?")
+_ROTATION_WORDS = {"CLOCKWISE": "CLOCKWISE", "COUNTERCLOCKWISE": "COUNTER-CLOCKWISE",
+                   "COUNTER-CLOCKWISE": "COUNTER-CLOCKWISE", "ANTICLOCKWISE": "COUNTER-CLOCKWISE",
+                   "ANTI-CLOCKWISE": "COUNTER-CLOCKWISE"}
+
 
 @dataclass(frozen=True, slots=True)
 class SceneClaim:
@@ -154,6 +174,15 @@ def _rotation(toks: list[str], i: int) -> tuple[str, int] | None:
 
 def scene_claim(line: str) -> SceneClaim | None:
     """`[NAME] is at [LABEL] [x, y] with size [d]` (also `is located at the`, `with a size of`)."""
+    m = _SCENE_FAST.fullmatch(line.upper()) if len(line) <= MAX_LINE_CHARS else None
+    if m is not None:
+        name, label = m.group(1), normalize_label(m.group(2))
+        if label is not None and " IS " not in f" {name} ":
+            return SceneClaim(name, label, float(m.group(3)), float(m.group(4)), float(m.group(5)))
+    return _scene_tokens(line)
+
+
+def _scene_tokens(line: str) -> SceneClaim | None:
     toks = tokens(line)
     if not toks:
         return None
@@ -181,6 +210,56 @@ def scene_claim(line: str) -> SceneClaim | None:
 
 def collision_claim(line: str) -> CollisionClaim | None:
     """One of the red-object templates (Block, Collision, Rotation, Support) or a chain template."""
+    upper = line.upper() if len(line) <= MAX_LINE_CHARS else ""
+    m = _RED_FAST.fullmatch(upper)
+    if m is not None:
+        claim = _red_fast(m)
+        if claim is not None:
+            return claim
+    m = _CHAIN_FAST.fullmatch(upper)
+    if m is not None:
+        claim = _chain_fast(m)
+        if claim is not None:
+            return claim
+    return _collision_tokens(line)
+
+
+def _red_fast(m: re.Match[str]) -> CollisionClaim | None:
+    subject, verb, target, x, y, direction, rotation = m.groups()
+    template = VERBS.get(verb)
+    if subject not in ACTION_NAMES or template is None or " AT " in f" {target} ":
+        return None
+    if direction is not None:
+        if template != COLLISION or direction not in DIRECTIONS:
+            return None
+        return CollisionClaim(ACTION_SUBJECT, target, COLLIDE, direction, None, float(x), float(y), verb)
+    if rotation is not None:
+        turn = _ROTATION_WORDS.get(rotation)
+        if template != ROTATION or turn is None:
+            return None
+        return CollisionClaim(ACTION_SUBJECT, target, ROTATE, None, turn, float(x), float(y), verb)
+    if template not in (BLOCK, SUPPORT):
+        return None
+    return CollisionClaim(ACTION_SUBJECT, target, COLLIDE, None, None, float(x), float(y), verb)
+
+
+def _chain_fast(m: re.Match[str]) -> CollisionClaim | None:
+    target, moved, stopped, x, y = m.groups()
+    if " TO " in f" {target} ":
+        return None
+    if stopped is not None:
+        if stopped not in _CHAIN_STOPS:
+            return None
+        return CollisionClaim(CHAIN_SUBJECT, target, COLLIDE, None, None, float(x), float(y), f"BE {stopped}")
+    turn = _ROTATION_WORDS.get(moved)
+    if turn is not None:
+        return CollisionClaim(CHAIN_SUBJECT, target, ROTATE, None, turn, float(x), float(y), "MOVE")
+    if moved in DIRECTIONS:
+        return CollisionClaim(CHAIN_SUBJECT, target, COLLIDE, moved, None, float(x), float(y), "MOVE")
+    return None
+
+
+def _collision_tokens(line: str) -> CollisionClaim | None:
     toks = tokens(line)
     if not toks:
         return None
@@ -262,6 +341,15 @@ def _chain(toks: list[str]) -> CollisionClaim | None:
 
 def placement_claim(line: str) -> PlacementClaim | None:
     """`[RED BALL] is located at the [LABEL] of the [REF]` (`RED OBJECT`; `is at`, `placed`, ...)."""
+    m = _PLACEMENT_FAST.fullmatch(line.upper()) if len(line) <= MAX_LINE_CHARS else None
+    if m is not None:
+        subject, label, reference = m.group(1), normalize_label(m.group(2)), m.group(3)
+        if subject in ACTION_NAMES and label is not None:
+            return PlacementClaim(label, WHOLE_SCENE if reference in SCENE_NAMES else reference)
+    return _placement_tokens(line)
+
+
+def _placement_tokens(line: str) -> PlacementClaim | None:
     toks = tokens(line)
     if not toks:
         return None

@@ -30,7 +30,7 @@ SECTIONS = (
 )
 _SECTION_SET = frozenset(SECTIONS)
 # A tag is `<name>` or `</name>`, no spaces inside; bounded length keeps each attempt O(1).
-_TAG = re.compile(r"<(/?)([A-Za-z_][A-Za-z0-9_]{0,39})>")
+_TAG = re.compile(r"<(/?[A-Za-z_][A-Za-z0-9_]{0,39})>")
 # Characters tolerated between sections besides whitespace: quotes and code fences around the whole
 # answer (the paper's Virtual-Tool trace, Appendix "Qualitative Results", ends in a stray `"`).
 _STRAY = frozenset(" \t\r\n\f\v\"'`")
@@ -106,8 +106,8 @@ def parse(completion: str, config: RewardConfig = DEFAULT_CONFIG) -> Reasoning:
     truncated = len(text) > config.max_completion_chars
     if truncated:
         text = text[-config.max_completion_chars:]
-    tags = [(m.start(), m.end(), m.group(1) == "/", m.group(2).lower()) for m in _TAG.finditer(text)]
-    blocks = _last_blocks(text, tags)
+    parts = _TAG.split(text)
+    blocks = _last_blocks(parts)
     action, action_error = _action(blocks.get("action"))
     return Reasoning(
         scene=_lines(blocks.get("scene_answer"), grammar.scene_claim),
@@ -115,7 +115,7 @@ def parse(completion: str, config: RewardConfig = DEFAULT_CONFIG) -> Reasoning:
         placements=_lines(blocks.get("placement_answer"), grammar.placement_claim),
         action=action,
         action_error=action_error,
-        format_ok=not truncated and _format_ok(text, tags),
+        format_ok=not truncated and _format_ok(parts),
         truncated=truncated,
     )
 
@@ -132,49 +132,49 @@ def parse_action(completion: str, config: RewardConfig = DEFAULT_CONFIG) -> tupl
         and the gate p is 0 so there is nothing worth simulating.
     """
     text = completion if isinstance(completion, str) else ""
-    text = text[-config.max_completion_chars:]
-    tags = [(m.start(), m.end(), m.group(1) == "/", m.group(2).lower()) for m in _TAG.finditer(text)]
-    action, error = _action(_last_blocks(text, tags, only="action").get("action"))
+    action, error = _action(_last_blocks(_TAG.split(text[-config.max_completion_chars:]), only="action").get("action"))
     return action if error is None else None
 
 
-def _last_blocks(
-    text: str, tags: list[tuple[int, int, bool, str]], only: str | None = None
-) -> dict[str, str]:
-    """Body of each section's last complete block: the last close tag, the last open tag before it,
-    up to the first close tag after that open tag (so nested repeats yield the innermost body)."""
-    by_name: dict[str, list[tuple[int, int, bool]]] = {}
-    for start, end, closing, name in tags:
+def _last_blocks(parts: list[str], only: str | None = None) -> dict[str, str]:
+    """Body of each section's last complete block, from `_TAG.split` output (text, tag, text, ...).
+
+    The block is the last close tag and the last open tag before it; the body runs from that open tag
+    to the next close tag of the same name (nested repeats yield the innermost body).
+    """
+    by_name: dict[str, list[tuple[int, bool]]] = {}
+    for k in range(1, len(parts), 2):
+        tag = parts[k].lower()
+        closing = tag[0] == "/"
+        name = tag[1:] if closing else tag
         if (name == only) if only is not None else (name in _SECTION_SET):
-            by_name.setdefault(name, []).append((start, end, closing))
+            by_name.setdefault(name, []).append((k, closing))
     blocks: dict[str, str] = {}
     for name, found in by_name.items():
         close = len(found) - 1
-        while close >= 0 and not found[close][2]:
+        while close >= 0 and not found[close][1]:
             close -= 1
         opening = close - 1
-        while opening >= 0 and found[opening][2]:
+        while opening >= 0 and found[opening][1]:
             opening -= 1
         if opening < 0:
             continue
-        first_close = opening + 1  # found[opening + 1] is a close tag: the loop above stopped on one
-        blocks[name] = text[found[opening][1]:found[first_close][0]]
+        start, end = found[opening][0], found[opening + 1][0]  # found[opening + 1] is a close tag
+        blocks[name] = parts[start + 1] + "".join(
+            f"<{parts[i]}>{parts[i + 1]}" for i in range(start + 2, end, 2))
     return blocks
 
 
-def _format_ok(text: str, tags: list[tuple[int, int, bool, str]]) -> bool:
+def _format_ok(parts: list[str]) -> bool:
     """Exactly the seven sections, once each, in order, with only whitespace (or stray quotes) between."""
-    if len(tags) != 2 * len(SECTIONS):
+    if len(parts) != 4 * len(SECTIONS) + 1:
         return False
-    cursor = 0
     for k, name in enumerate(SECTIONS):
-        open_tag, close_tag = tags[2 * k], tags[2 * k + 1]
-        if open_tag[2] or open_tag[3] != name or not close_tag[2] or close_tag[3] != name:
+        if parts[4 * k + 1].lower() != name or parts[4 * k + 3].lower() != "/" + name:
             return False
-        if not _STRAY.issuperset(text[cursor:open_tag[0]]):
+        if not _STRAY.issuperset(parts[4 * k]):
             return False
-        cursor = close_tag[1]
-    return _STRAY.issuperset(text[cursor:])
+    return _STRAY.issuperset(parts[-1])
 
 
 def _lines(body: str | None, claim_of: object) -> tuple[Line, ...]:
@@ -200,7 +200,7 @@ def _action(body: str | None) -> tuple[tuple[float, float, float] | None, str | 
         return None, "unparsed"
     x, y, r = values
     if not all(math.isfinite(v) for v in values):
-        return (x, y, r), "out_of_range"
+        return None, "unparsed"
     in_range = (ACTION_XY_MIN <= x <= ACTION_XY_MAX and ACTION_XY_MIN <= y <= ACTION_XY_MAX
                 and ACTION_R_MIN <= r <= ACTION_R_MAX)
     return (x, y, r), None if in_range else "out_of_range"

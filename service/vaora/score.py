@@ -214,7 +214,8 @@ def grounding_reward(
         claim = line.claim
         if claim is None:
             verdicts[k] = Verdict(line.index, line.text, UNPARSED, 0.0, None)
-        elif not all(SCENE_VALUE_MIN <= v <= SCENE_VALUE_MAX for v in (claim.x, claim.y, claim.size)):
+        elif not (SCENE_VALUE_MIN <= claim.x <= SCENE_VALUE_MAX and SCENE_VALUE_MIN <= claim.y <= SCENE_VALUE_MAX
+                  and SCENE_VALUE_MIN <= claim.size <= SCENE_VALUE_MAX):
             verdicts[k] = Verdict(line.index, line.text, OUT_OF_RANGE, 0.0, None)
         elif claim.name not in by_name:
             verdicts[k] = Verdict(line.index, line.text, NONEXISTENT, 0.0, None)
@@ -416,7 +417,11 @@ def _fits(claim: CollisionClaim, direction: str | None, rotation: str | None) ->
 
 
 def _norm_name(name: str) -> str:
-    return " ".join(name.upper().replace("-", " ").replace("_", " ").split())
+    """Upper case, words joined by one space; `-` and `_` count as spaces."""
+    upper = name.upper()
+    if "-" in upper or "_" in upper or "  " in upper or upper != upper.strip():
+        return " ".join(upper.replace("-", " ").replace("_", " ").split())
+    return upper
 
 
 def _upper(value: str | None) -> str | None:
@@ -431,9 +436,14 @@ def _rotation(value: str | None) -> str | None:
 
 
 def _check_finite(outcome: Outcome) -> None:
-    values = [v for o in outcome.objects for v in (o.x, o.y, o.size, *o.bbox)]
-    values += [v for e in outcome.events for v in e.point]
+    """Raise ValueError when any coordinate is inf or NaN (a sum of them is finite otherwise)."""
+    total = 0.0
+    for o in outcome.objects:
+        x0, y0, x1, y1 = o.bbox
+        total += o.x + o.y + o.size + x0 + y0 + x1 + y1
+    for e in outcome.events:
+        total += e.point[0] + e.point[1]
     if outcome.action is not None:
-        values += [outcome.action.x, outcome.action.y]
-    if not all(math.isfinite(v) for v in values):
+        total += outcome.action.x + outcome.action.y
+    if not math.isfinite(total):
         raise ValueError("outcome holds a non-finite coordinate; objects, events and action must be finite")
