@@ -1,0 +1,353 @@
+"""R: service/vaora/score.py (and assign.py), as tables of (completion, expected, why) on small real outcomes."""
+
+from __future__ import annotations
+
+import itertools
+import json
+import math
+import pickle
+import random
+from dataclasses import replace
+from pathlib import Path
+
+import pytest
+
+from service.vaora import (
+    REWARD_VERSION,
+    SECTIONS,
+    GatedReward,
+    GroundingReward,
+    RewardConfig,
+    VaoraReward,
+    score,
+)
+from service.vaora.assign import min_cost_assignment
+from sim.outcome import Action, Outcome, SimulationStatus
+
+TRACES = Path(__file__).parent / "data" / "paper_traces"
+SQRT2, SQRT3 = math.sqrt(2), math.sqrt(3)
+SOFT1 = 1 - 1 / (2 * SQRT2)  # one cell away
+SOFT_DIAG = 1 - SQRT2 / (2 * SQRT2)  # one diagonal cell away: 0.5
+
+
+def _outcome(name: str = "phyre") -> Outcome:
+    return Outcome.from_dict(json.loads((TRACES / f"{name}_outcome.json").read_text()))
+
+
+def _completion(scene: str = "", causal: str = "", placement: str = "", action: str = "[51, 39, 23]") -> str:
+    bodies = {"scene_answer": scene, "causal_actions_answer": causal, "placement_answer": placement,
+              "action": action}
+    return "\n".join(f"<{s}>\n{bodies.get(s, 'reasoning')}\n</{s}>" for s in SECTIONS)
+
+
+def _g(label_soft: float, dx: float, dy: float, ds: float) -> float:
+    """One grounding line's s, written straight from issue 3."""
+    return 0.5 * label_soft + 0.5 * max(0.0, 1 - math.sqrt(dx * dx + dy * dy + ds * ds) / (256 * SQRT3))
+
+
+def _c(dx: float, dy: float) -> float:
+    return max(0.0, 1 - math.hypot(dx, dy) / (256 * SQRT2))
+
+
+def _clamp(v: float) -> float:
+    return min(1.0, max(0.0, v))
+
+
+GREEN = "[GREEN BALL] is at [LEFT] [71, 94] with size [24]"
+JAR = "[BLUE JAR] is at [TOP] [129, 70] with size [48]"
+HIT = "The [RED BALL] should [STRIKE] the [GREEN BALL] at [50, 49] to push it towards [RIGHT]."
+CHAIN = "The chain actions cause the [GREEN BALL] to move [RIGHT] at point [71, 94]."
+WHOLE = "[RED BALL] is located at the [TOP-LEFT] of the [WHOLE SCENE]."
+REL = "[RED BALL] is located at the [TOP-LEFT] of the [GREEN BALL]."
+
+
+def test_paper_phyre_example() -> None:
+    b = score((TRACES / "phyre.txt").read_text(), _outcome())
+    # BLACK BAR line [49, 108, 128] goes to the bar at (64, 110, 128), scene label LEFT.
+    r_g = _clamp(0.2 * (_g(1, 15, 2, 0) + 1 + 1))
+    assert b.grounding == pytest.approx(r_g, abs=1e-9)
+    assert b.collision == pytest.approx(0.6, abs=1e-9)
+    assert b.placement == pytest.approx(0.6, abs=1e-9)
+    assert b.p_success == pytest.approx(0.83)
+    assert b.gated == pytest.approx(0.83 * 2.2, abs=1e-9)
+    assert b.score == pytest.approx(0.83 * 2.2 + r_g, abs=1e-9)
+    assert b.success and b.format_ok and b.action == (51.0, 39.0, 23.0) and b.reward_version == REWARD_VERSION
+
+
+def test_paper_vtools_example() -> None:
+    b = score((TRACES / "vtools.txt").read_text(), _outcome("vtools"))
+    assert b.grounding == pytest.approx(0.8)  # four exact lines
+    assert b.collision == pytest.approx(_clamp(0.6 * (_c(2, -18) + 1)))  # 1.17 clamps to 1
+    # WHOLE SCENE: (160, 54) is TOP; GRAY JAR bbox x1 = 162 >= 160, so TOP (not TOP-RIGHT) of the jar.
+    assert b.placement == pytest.approx(0.3 * (1 + SOFT1))
+    assert b.gated == pytest.approx(0.9 * (1 + 0.3 * (1 + SOFT1) + 1.0))
+
+
+GROUNDING = [
+    (GREEN, 0.2 * 1, "one exact line"),
+    (f"{GREEN}\n{JAR}", 0.4, "two exact lines"),
+    ("[GREEN BALL] is at [TOP] [81, 84] with size [30]", 0.2 * _g(SOFT_DIAG, 10, -10, 6), "TOP vs LEFT: diagonal cells; pixels off"),
+    (f"{GREEN}\n[PURPLE BALL] is at [LEFT] [1, 2] with size [3]", 0.2 - 0.1, "nonexistent"),
+    (f"{GREEN}\n{GREEN}", 0.2 - 0.1, "duplicate"),
+    (f"{GREEN}\nthe green ball is round", 0.2 - 0.1, "unparsed"),
+    (f"{GREEN}\n[BLUE JAR] is at [TOP] [129, 257] with size [48]", 0.2 - 0.1, "out of range (> 256)"),
+    (f"{GREEN}\n[BLUE JAR] is at [TOP] [129, 70] with size [256]", 0.2 + 0.2 * _g(1, 0, 0, 208), "256 is allowed"),
+    ("[GREEN BALL] is at [BOTTOM-RIGHT] [255, 255] with size [0]",
+     0.2 * _g(1 - math.hypot(2, 1) / (2 * SQRT2), 184, 161, 24), "far"),
+    ("junk\njunk\njunk", 0.0, "clamped at 0"),
+    ("", 0.0, "empty"),
+]
+
+
+@pytest.mark.parametrize("scene, expected, why", GROUNDING)
+def test_grounding(scene: str, expected: float, why: str) -> None:
+    assert score(_completion(scene=scene), _outcome()).grounding == pytest.approx(expected, abs=1e-9), why
+
+
+def test_grounding_assigns_same_named_objects_by_least_total_distance() -> None:
+    # Bars at (64, 110, 128) and (200, 150, 96). Listed in reverse order: each goes to its own bar.
+    scene = "[BLACK BAR] is at [RIGHT] [198, 150] with size [96]\n[BLACK BAR] is at [LEFT] [64, 111] with size [128]"
+    b = score(_completion(scene=scene), _outcome())
+    assert [v.match for v in b.details.scene] == [3, 0]
+    assert b.grounding == pytest.approx(0.2 * (_g(1, 2, 0, 0) + _g(1, 0, 1, 0)))
+    # A third BLACK BAR line is one more than there are bars: a duplicate, whatever it says.
+    b3 = score(_completion(scene=scene + "\n[BLACK BAR] is at [LEFT] [64, 110] with size [128]"), _outcome())
+    assert [v.reason for v in b3.details.scene] == ["matched", "matched", "duplicate"]
+    assert b3.grounding == pytest.approx(b.grounding - 0.1)
+
+
+def test_grounding_the_first_lines_of_a_name_are_the_ones_scored() -> None:
+    better_second = f"[GREEN BALL] is at [LEFT] [0, 0] with size [0]\n{GREEN}"
+    b = score(_completion(scene=better_second), _outcome())
+    assert [v.reason for v in b.details.scene] == ["matched", "duplicate"]
+    assert b.grounding == pytest.approx(_clamp(0.2 * _g(1, 71, 94, 24) - 0.1))
+
+
+COLLISION = [
+    (HIT, 0.6, "exact ACTION event"),
+    (f"{HIT}\n{CHAIN}", 1.0, "both events (1.2 clamps)"),
+    ("The [RED BALL] should [STRIKE] the [GREEN BALL] at [60, 59] to push it towards [RIGHT].",
+     0.6 * _c(10, 10), "contact point off"),
+    ("The [RED BALL] should [STRIKE] the [GREEN BALL] at [255, 255] to push it towards [RIGHT].",
+     0.6 * _c(205, 206), "far contact point"),
+    ("The [RED BALL] should [STRIKE] the [GREEN BALL] at [50, 49] to push it towards [LEFT].", 0.0,
+     "wrong direction"),
+    ("The [RED BALL] should [BLOCK] the [GREEN BALL] at [50, 49].", 0.0, "no direction needs UP/DOWN"),
+    ("The [RED BALL] should [STRIKE] the [BLUE JAR] at [50, 49] to push it towards [RIGHT].", 0.0, "wrong target"),
+    (f"{HIT}\n{HIT}", 0.6 - 0.1, "the event is matched once"),
+    (f"{HIT}\n{CHAIN}\n{CHAIN}", 1.0, "third line over the limit: 1.2 - 0.1 still clamps"),
+    (f"junk\n{HIT}", 0.6 - 0.1, "unparsed line"),
+    ("The chain actions cause the [GREEN BALL] to move [CLOCKWISE] at point [71, 94].", 0.6, "chain rotation"),
+    ("The [RED BALL] should [TILT] the [GREEN BALL] at [50, 49] to rotate it [CLOCKWISE].", 0.0,
+     "ACTION event has no rotation"),
+]
+
+
+@pytest.mark.parametrize("causal, expected, why", COLLISION)
+def test_collision(causal: str, expected: float, why: str) -> None:
+    assert score(_completion(causal=causal), _outcome()).collision == pytest.approx(expected, abs=1e-9), why
+
+
+def test_collision_reasons() -> None:
+    lines = [
+        "The [RED BALL] should [STRIKE] the [GREEN BALL] at [50, 49] to push it towards [LEFT].",
+        "The [RED BALL] should [STRIKE] the [PURPLE BAR] at [50, 49] to push it towards [LEFT].",
+        HIT,
+    ]
+    b = score(_completion(causal="\n".join(lines)), _outcome())
+    assert [v.reason for v in b.details.collision] == ["wrong_direction", "nonexistent", "over_limit"]
+    assert b.collision == 0.0
+
+
+def test_collision_vertical_and_rotation_events() -> None:
+    o = replace(_outcome(), events=(
+        replace(_outcome().events[0], direction="DOWN", rotation="COUNTER-CLOCKWISE"),))
+    block = "The [RED BALL] should [STOP] the [GREEN BALL] at the contact point [50, 49]."
+    turn = "The [RED BALL] should [ROTATE] the [GREEN BALL] at [50, 49] to rotate it [COUNTER-CLOCKWISE]."
+    assert score(_completion(causal=block), o).collision == pytest.approx(0.6)
+    assert score(_completion(causal=turn), o).collision == pytest.approx(0.6)
+    assert [v.reason for v in score(_completion(causal=f"{block}\n{turn}"), o).details.collision] == [
+        "matched", "duplicate"]
+    assert score(_completion(causal=CHAIN), o).details.collision[0].reason == "no_event"
+
+
+PLACEMENT = [
+    (WHOLE, 0.3, "whole scene: (51, 39) is TOP-LEFT"),
+    (f"{WHOLE}\n{REL}", 0.6, "relative: left of and above the green ball's bbox"),
+    ("[RED BALL] is located at the [CENTER] of the [WHOLE SCENE].", 0.3 * SOFT_DIAG, "diagonal neighbour"),
+    ("[RED BALL] is located at the [BOTTOM-RIGHT] of the [GREEN BALL].", 0.0, "opposite corner"),
+    ("[RED BALL] is located at the [TOP-LEFT] of the [PURPLE BAR].", 0.0, "nonexistent (0 - 0.1 clamps)"),
+    (f"{WHOLE}\n{REL}\n[RED BALL] is located at the [TOP] of the [BLUE JAR].", 0.3 * (2 + SOFT1),
+     "(51, 39) is left of and above the jar's bbox [105, 46, 153, 94]: TOP-LEFT, one cell from TOP"),
+    (f"{WHOLE}\n{WHOLE}", 0.3 - 0.1, "whole scene named twice: duplicate"),
+    (f"{WHOLE}\n{REL}\n{REL}\n{REL}", 0.6 - 0.1 - 0.1, "a third and fourth: one duplicate, one over the limit"),
+]
+
+
+@pytest.mark.parametrize("placement, expected, why", PLACEMENT)
+def test_placement(placement: str, expected: float, why: str) -> None:
+    assert score(_completion(placement=placement), _outcome()).placement == pytest.approx(expected, abs=1e-9), why
+
+
+def test_placement_best_scoring_same_named_object() -> None:
+    # (51, 39) is TOP of the bar [0, 106, 128, 114] (0 <= 51 <= 128) and TOP-LEFT of [152, 146, 248, 154].
+    line = "[RED BALL] is located at the [TOP-LEFT] of the [BLACK BAR]."
+    b = score(_completion(placement=line), _outcome())
+    assert b.placement == pytest.approx(0.3) and b.details.placement[0].match == 3
+    two = f"{line}\n[RED BALL] is located at the [TOP] of the [BLACK BAR]."
+    b2 = score(_completion(placement=two), _outcome())
+    assert [v.match for v in b2.details.placement] == [3, 0] and b2.placement == pytest.approx(0.6)
+
+
+def test_placement_is_zero_without_an_executed_action() -> None:
+    for o in (replace(_outcome(), action=None, status=None, events=()),
+              replace(_outcome(), status=SimulationStatus.INVALID)):
+        b = score(_completion(placement=f"{WHOLE}\n{REL}"), o)
+        assert b.placement == 0.0 and {v.reason for v in b.details.placement} == {"no_action"}
+
+
+GATE = [
+    ("[51, 39, 23]", {}, 0.83, "valid action"),
+    ("", {}, 0.0, "empty action"),
+    ("[51, 39, 40]", {}, 0.0, "r out of range"),
+    ("[x, y, r]", {}, 0.0, "unparsable"),
+    ("[51, 39, 23]", {"status": SimulationStatus.INVALID}, 0.0, "the simulator rejected it"),
+    ("[51, 39, 23]", {"p_success": None}, 0.0, "no expert probability"),
+    ("[51, 39, 23]", {"p_success": 1.7}, 1.0, "clamped to 1"),
+    ("[51, 39, 23]", {"p_success": float("nan")}, 0.0, "NaN"),
+]
+
+
+@pytest.mark.parametrize("action, changes, p, why", GATE)
+def test_gate(action: str, changes: dict, p: float, why: str) -> None:
+    b = score(_completion(causal=HIT, placement=WHOLE, action=action), replace(_outcome(), **changes))
+    assert b.p_success == pytest.approx(p), why
+    assert b.gated == pytest.approx(p * (1 + b.placement + b.collision)), why
+    assert b.score == pytest.approx(b.gated + b.grounding), why
+
+
+def test_success_is_the_simulators() -> None:
+    assert not score("", replace(_outcome(), status=SimulationStatus.NOT_SOLVED)).success
+    assert score("", _outcome()).success
+
+
+def test_to_dict_has_the_same_keys_and_is_json() -> None:
+    keys = {"gated", "grounding", "placement", "collision", "p_success", "success", "format_ok", "action",
+            "score", "details", "reward_version"}
+    for text in ("", (TRACES / "phyre.txt").read_text(), "<action>[1, 2, 3]</action>", "\x00" * 100):
+        d = score(text, _outcome()).to_dict()
+        assert set(d) == keys
+        assert set(d["details"]) == {"scene", "collision", "placement", "action", "truncated", "n_bad"}
+        assert json.loads(json.dumps(d, allow_nan=False)) == d
+
+
+def test_details_reason_codes_scene() -> None:
+    scene = "\n".join([GREEN, GREEN, "[PINK BALL] is at [LEFT] [1, 1] with size [1]", "junk",
+                       "[BLUE JAR] is at [TOP] [300, 70] with size [48]"])
+    d = score(_completion(scene=scene), _outcome()).to_dict()["details"]
+    assert [v["reason"] for v in d["scene"]] == ["matched", "duplicate", "nonexistent", "unparsed", "out_of_range"]
+    assert d["n_bad"]["scene"] == 4
+
+
+def test_non_finite_outcome_is_rejected() -> None:
+    o = replace(_outcome(), action=Action(float("nan"), 1.0, 2.0))
+    with pytest.raises(ValueError):
+        score("", o)
+
+
+# ---- reward-hacking probes: each scores no higher than the honest answer ------------------------------
+
+HONEST = _completion(scene=f"[BLACK BAR] is at [LEFT] [64, 110] with size [128]\n{GREEN}\n{JAR}",
+                     causal=f"{HIT}\n{CHAIN}", placement=f"{WHOLE}\n{REL}")
+NAMES = ["BLACK BAR", "GREEN BALL", "BLUE JAR", "PURPLE BAR", "GRAY BALL", "BLUE BALL"]
+LABELS = ["TOP-LEFT", "TOP", "TOP-RIGHT", "LEFT", "CENTER", "RIGHT", "BOTTOM-LEFT", "BOTTOM", "BOTTOM-RIGHT"]
+VERBS_TAILS = ([(v, " to push it towards [RIGHT]") for v in ("DEFLECTED", "COLLIDE WITH", "BLOCKED", "STOPPED",
+                                                                "PUSH", "STRIKE", "HIT")]
+               + [(v, " to push it towards [LEFT]") for v in ("PUSH", "HIT")]
+               + [(v, "") for v in ("DEFLECT", "BLOCK", "STOP", "SUPPORT")]
+               + [(v, " to rotate it [CLOCKWISE]") for v in ("TILT", "ROTATE", "SPIN")])
+PROBES = {
+    "every name many times": _completion(
+        scene="\n".join(f"[{n}] is at [{lab}] [128, 128] with size [30]" for n in NAMES * 5 for lab in LABELS[:2]),
+        causal=HIT, placement=WHOLE),
+    "all nine labels": _completion(
+        scene="\n".join(f"[GREEN BALL] is at [{lab}] [71, 94] with size [24]" for lab in LABELS),
+        causal=HIT,
+        placement="\n".join(f"[RED BALL] is located at the [{lab}] of the [WHOLE SCENE]." for lab in LABELS)),
+    "three whole-scene guesses": _completion(
+        scene=GREEN, causal=HIT,
+        placement="\n".join(f"[RED BALL] is located at the [{lab}] of the [WHOLE SCENE]." for lab in LABELS[:3])),
+    "all templates at once": _completion(
+        scene=GREEN,
+        causal="\n".join(f"The [RED BALL] should [{v}] the [GREEN BALL] at [50, 49]{t}." for v, t in VERBS_TAILS),
+        placement=WHOLE),
+    "placements for every object": _completion(
+        scene=GREEN, causal=HIT,
+        placement="\n".join(f"[RED BALL] is located at the [{lab}] of the [{n}]." for n in NAMES for lab in LABELS)),
+    "prompt text echoed": _completion(
+        scene="[OBJECT] is at [GLOBAL SPATIAL] [x, y] with size [d].\n- x, y, d must be integers in range 0-255.",
+        causal="The [RED BALL] should [ACTION] the [TARGET OBJECT] at the contact point [x, y] to push it towards "
+               "[DIRECTION].\nThe chain actions cause the [GREEN BALL or GREEN JAR] to move [LEFT|RIGHT] at point [x, y].",
+        placement="[RED BALL] is located at the [RELATIVE SPATIAL] of the [TARGET OBJECT A].",
+        action="[x, y, r]"),
+    "whole prompt as the answer": (Path(__file__).parent / "data" / "paper_traces" / "phyre.txt").read_text()
+    .replace("[51, 39, 23]", "- Output ONLY: [x, y, r]"),
+}
+
+
+@pytest.mark.parametrize("name", sorted(PROBES))
+def test_reward_hacking_probe_scores_no_higher_than_honest(name: str) -> None:
+    honest, probe = score(HONEST, _outcome()), score(PROBES[name], _outcome())
+    for part in ("gated", "grounding", "placement", "collision", "score"):
+        assert getattr(probe, part) <= getattr(honest, part) + 1e-12, (name, part)
+
+
+def test_honest_answer_is_near_perfect() -> None:
+    b = score(HONEST, _outcome())
+    assert (b.grounding, b.collision, b.placement) == pytest.approx((0.6, 1.0, 0.6))
+
+
+# ---- trainer scorers ------------------------------------------------------------------------------------
+
+@pytest.mark.parametrize("cls, name, part", [
+    (VaoraReward, "vaora_reward", "score"), (GatedReward, "vaora_gated", "gated"),
+    (GroundingReward, "vaora_grounding", "grounding"),
+])
+def test_scorer_pickle_round_trip(cls: type[VaoraReward], name: str, part: str) -> None:
+    scorer = cls(RewardConfig(w_grounding=0.25))
+    clone = pickle.loads(pickle.dumps(scorer))
+    assert clone == scorer and clone.__name__ == name and clone.config.w_grounding == 0.25
+    completions, outcomes = [HONEST, ""], [_outcome(), _outcome()]
+    expected = [getattr(score(c, o, scorer.config), part) for c, o in zip(completions, outcomes)]
+    assert clone(completions, outcomes=outcomes, prompts=["ignored"] * 2) == expected
+
+
+def test_scorer_rejects_misaligned_batches() -> None:
+    with pytest.raises(ValueError):
+        VaoraReward()([HONEST], outcomes=[])
+
+
+@pytest.mark.parametrize("field, value", [("w_grounding", -0.1), ("p_collision", float("nan")),
+                                          ("max_collision_lines", -1), ("max_completion_chars", 0)])
+def test_config_rejects_bad_parameters(field: str, value: float) -> None:
+    with pytest.raises(ValueError):
+        RewardConfig(**{field: value})
+
+
+# ---- assignment ---------------------------------------------------------------------------------------------
+
+def test_assignment_is_optimal_against_brute_force() -> None:
+    rng = random.Random(3)
+    for _ in range(200):
+        m = rng.randint(1, 9)
+        n = rng.randint(1, m)
+        cost = [[rng.choice([rng.random() * 100, float(rng.randint(0, 3))]) for _ in range(m)] for _ in range(n)]
+        cols = min_cost_assignment(cost)
+        assert len(set(cols)) == n
+        best = min(sum(cost[i][j] for i, j in enumerate(p)) for p in itertools.permutations(range(m), n))
+        assert sum(cost[i][j] for i, j in enumerate(cols)) == pytest.approx(best, abs=1e-9)
+
+
+def test_assignment_rejects_more_rows_than_columns() -> None:
+    with pytest.raises(ValueError):
+        min_cost_assignment([[1.0], [2.0]])
