@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 
 import pymunk
+from pymunk._chipmunk_cffi import lib as _cp
 
 from sim.engine import Collision, Frame, Motion, Trace
 from sim.scene import Body, Circle, Scene
@@ -235,7 +236,12 @@ def _run(space: pymunk.Space, rule: _Rule, contacts: _Contacts | None, bodies: l
     frames: list[Frame] = []
     if frame_every > 0:
         frames.append(Frame(0, _poses(bodies, scene, action)))
-    step = space.step
+    # pymunk's Space.step only adds Python bookkeeping (deferred adds/removes, post-step callbacks)
+    # that rollouts never use; the first call runs it (and its body checks), later ones go straight
+    # to cpSpaceStep, which halves a rollout's time (benchmarks/speed_vtools.py).
+    space.step(0.0)
+    handle = space._space
+    cp_step = _cp.cpSpaceStep
     solved = False
     n = 0
     for n in range(1, max_steps + 1):
@@ -243,12 +249,12 @@ def _run(space: pymunk.Space, rule: _Rule, contacts: _Contacts | None, bodies: l
         if contacts is not None:
             contacts.step = n
             for _ in range(SUBSTEPS):
-                step(SUB_DT)
+                cp_step(handle, SUB_DT)
                 if contacts.pending is not None:
                     contacts.settle()
         else:
             for _ in range(SUBSTEPS):
-                step(SUB_DT)
+                cp_step(handle, SUB_DT)
         if chain is None and goal is not None:
             p = goal.position
             if math.hypot(p[0] - start[0], p[1] - start[1]) > MOVE_EPS:
