@@ -33,7 +33,7 @@ def test_score_against_dead_service_exits_resumable(tmp_path: Path) -> None:
     with StubService() as server:
         url = server.url
     code = main(["score", "--url", url, "--input", str(tmp_path / "in.jsonl"), "--output",
-                 str(tmp_path / "out.jsonl"), "--no-progress"])
+                 str(tmp_path / "out.jsonl"), "--no-progress", "--max-attempts", "2"])
     assert code == EXIT_STOPPED
 
 

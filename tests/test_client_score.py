@@ -9,6 +9,7 @@ from pathlib import Path
 import pytest
 from client_fakes import StubService, stub_breakdown
 
+from vaora_client import RetryPolicy
 from vaora_client.score import ScoreJob, score_file
 
 
@@ -64,9 +65,8 @@ def test_dead_service_stops_early_and_keeps_done_work(tmp_path: Path) -> None:
     _write_input(tmp_path / "in.jsonl", 10)
     with StubService() as server:
         url = server.url
-    job = ScoreJob(tmp_path / "in.jsonl", tmp_path / "out.jsonl", url, batch_size=4, progress=False)
-    import vaora_client.score as score_module
-
-    summary = asyncio.run(score_module.score_file(job))
+    job = ScoreJob(tmp_path / "in.jsonl", tmp_path / "out.jsonl", url, batch_size=4, progress=False,
+                   retry=RetryPolicy(max_attempts=2, backoff_initial=0.01))
+    summary = asyncio.run(score_file(job))
     assert summary.stopped and "connection failed" in summary.stopped
     assert (tmp_path / "out.jsonl").read_text() == ""

@@ -43,20 +43,19 @@ from .models import (
 __version__ = "0.1.0"
 
 __all__ = [
-    "COMPONENTS",
-    "DEFAULT_RETRY",
-    "DEFAULT_TIMEOUT",
-    "NO_RETRY",
-    "USE_CLIENT_DEFAULT",
     "AsyncClient",
     "BadRequestError",
+    "COMPONENTS",
     "Client",
     "ConnectError",
+    "DEFAULT_RETRY",
+    "DEFAULT_TIMEOUT",
     "DQNResult",
     "DecodingError",
     "HTTPStatusError",
     "ItemError",
     "MissingExtraError",
+    "NO_RETRY",
     "NotFoundError",
     "Outcome",
     "OutcomeRewardItem",
@@ -76,5 +75,6 @@ __all__ = [
     "Timeout",
     "TimeoutError",
     "TransportError",
+    "USE_CLIENT_DEFAULT",
     "VaoraError",
 ]

@@ -7,9 +7,10 @@ import asyncio
 import json
 import sys
 from collections.abc import Sequence
+from dataclasses import replace
 from pathlib import Path
 
-from ._config import URL_ENV_VAR, url_from_env
+from ._config import DEFAULT_RETRY, URL_ENV_VAR, url_from_env
 from .client import AsyncClient, Client
 from .datasets import FORMATS, build_dataset
 from .errors import ItemError, VaoraError
@@ -31,6 +32,8 @@ def _parser() -> argparse.ArgumentParser:
     score.add_argument("--concurrency", type=int, default=8, help="batch requests in flight (default 8)")
     score.add_argument("--batch-size", type=int, default=64, help="lines per request (default 64)")
     score.add_argument("--expert", choices=["dqn", "mc", "sim", "none"], help="expert for lines without one")
+    score.add_argument("--max-attempts", type=int, default=DEFAULT_RETRY.max_attempts,
+                       help=f"attempts per request before stopping (default {DEFAULT_RETRY.max_attempts})")
     score.add_argument("--no-progress", action="store_true")
 
     data = sub.add_parser("dataset", help="build training prompts: parquet for verl, a HF dataset for TRL")
@@ -93,7 +96,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         if args.command == "score":
             job = ScoreJob(input=args.input, output=args.output, url=url_from_env(args.url),
                            concurrency=args.concurrency, batch_size=args.batch_size, expert=args.expert,
-                           progress=not args.no_progress)
+                           progress=not args.no_progress,
+                           retry=replace(DEFAULT_RETRY, max_attempts=args.max_attempts))
             summary = asyncio.run(score_file(job))
             print(summary.table())
             return EXIT_STOPPED if summary.stopped else 0

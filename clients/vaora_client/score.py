@@ -12,6 +12,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from ._config import DEFAULT_RETRY, RetryPolicy
 from ._progress import Progress
 from .client import AsyncClient
 from .errors import ItemError, VaoraError
@@ -34,6 +35,7 @@ class ScoreJob:
         batch_size: Lines per request.
         expert: Default expert for lines without one.
         progress: Show a progress bar.
+        retry: Retry policy of each batch request.
     """
 
     input: Path
@@ -43,6 +45,7 @@ class ScoreJob:
     batch_size: int = 64
     expert: str | None = None
     progress: bool = True
+    retry: RetryPolicy = DEFAULT_RETRY
 
 
 @dataclass(slots=True)
@@ -197,7 +200,8 @@ async def score_file(job: ScoreJob) -> ScoreSummary:
     summary.lines = _count_lines(job.input)
     progress = Progress(summary.lines, initial=summary.resumed, label="lines", enabled=job.progress)
     pending: deque[asyncio.Task[list[dict]]] = deque()
-    async with AsyncClient(job.url, max_concurrency=job.concurrency, max_batch_size=job.batch_size) as client:
+    async with AsyncClient(job.url, max_concurrency=job.concurrency, max_batch_size=job.batch_size,
+                           retry=job.retry) as client:
         with job.output.open("a", encoding="utf-8") as out:
             def write(records: list[dict]) -> None:
                 for record in records:
