@@ -1,0 +1,86 @@
+"""Virtual Tools fidelity: our pymunk 7 outcomes against the original Chipmunk-JS engine's.
+
+Usage: python benchmarks/fidelity_vtools.py [--dev ../shared/reference/vtools_dev.jsonl] [--limit N]
+
+The dev set holds 5,763 human placements in the 18 Original levels, each replayed by the original
+engine (`illegal`, `success`; 20 s). We run each through `VToolsEnvironment.simulate` and print,
+per level and overall: status agreement over SOLVED / NOT_SOLVED / INVALID, the share of the
+engine's successes we reproduce, of its failures, and of its illegal placements. The last line is
+one JSON object with the totals, machine, versions and commit.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import platform
+import subprocess
+import sys
+import time
+from collections import Counter, defaultdict
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+import pymunk  # noqa: E402
+
+from sim.vtools import VToolsEnvironment  # noqa: E402
+
+ROOT = Path(__file__).resolve().parents[1]
+DEV = ROOT.parent / "shared" / "reference" / "vtools_dev.jsonl"  # beside the repo checkout
+AIM_AGREEMENT = 0.985  # issue 6: status agreement incl. illegal
+AIM_SUCCESSES = 0.95  # issue 6: share of the engine's successes reproduced
+
+
+def _reference(row: dict) -> str:
+    return "INVALID" if row["illegal"] else ("SOLVED" if row["success"] else "NOT_SOLVED")
+
+
+def _shares(c: Counter) -> dict:
+    n = sum(c.values())
+    out = {"n": n, "agreement": sum(v for (a, b), v in c.items() if a == b) / n if n else None}
+    for status in ("SOLVED", "NOT_SOLVED", "INVALID"):
+        ref = sum(v for (a, _), v in c.items() if a == status)
+        out[f"{status.lower()}_reproduced"] = c[(status, status)] / ref if ref else None
+        out[f"{status.lower()}_n"] = ref
+    return out
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--dev", type=Path, default=DEV)
+    parser.add_argument("--limit", type=int, default=None, help="first N lines only (smoke runs)")
+    args = parser.parse_args()
+    rows = [json.loads(line) for line in args.dev.read_text().splitlines() if line.strip()]
+    rows = rows[: args.limit] if args.limit else rows
+    env = VToolsEnvironment()
+    per_level: dict[str, Counter] = defaultdict(Counter)
+    start = time.perf_counter()
+    for row in rows:
+        outcome = env.simulate(row["level"], row["pos"], "world", row["tool"])
+        per_level[row["level"]][(_reference(row), outcome.action_status)] += 1
+    seconds = time.perf_counter() - start
+    total: Counter = Counter()
+    for level in sorted(per_level):
+        c = per_level[level]
+        total.update(c)
+        s = _shares(c)
+        print(f"{level:14s} n={s['n']:5d} agreement={s['agreement']:.4f} "
+              f"successes={c[('SOLVED', 'SOLVED')]}/{s['solved_n']} "
+              f"failures={c[('NOT_SOLVED', 'NOT_SOLVED')]}/{s['not_solved_n']} "
+              f"illegal={c[('INVALID', 'INVALID')]}/{s['invalid_n']}")
+    s = _shares(total)
+    print(json.dumps({
+        "benchmark": "fidelity_vtools", **s,
+        "aims": {"agreement": AIM_AGREEMENT, "successes": AIM_SUCCESSES},
+        "met": bool(s["agreement"] >= AIM_AGREEMENT and (s["solved_reproduced"] or 0) >= AIM_SUCCESSES),
+        "confusion": {f"{a}->{b}": v for (a, b), v in sorted(total.items())},
+        "seconds": seconds, "machine": platform.processor() or platform.machine(),
+        "python": platform.python_version(), "pymunk": pymunk.version,
+        "commit": subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True,
+                                 text=True, cwd=ROOT).stdout.strip(),
+    }))
+
+
+if __name__ == "__main__":
+    main()
