@@ -23,8 +23,18 @@ def frame_of(scene: Scene) -> ImageFrame:
     return ImageFrame(scene.width, scene.height)
 
 
+_OBJECTS: dict[tuple[str, str], tuple[SceneObject, ...]] = {}
+
+
 def scene_objects(scene: Scene) -> tuple[SceneObject, ...]:
-    """Initial objects, walls excluded, in image pixels with their scene labels."""
+    """Initial objects, walls excluded, in image pixels with their scene labels (once per scene)."""
+    key = (scene.env, scene.task_id)
+    if key not in _OBJECTS:
+        _OBJECTS[key] = _scene_objects(scene)
+    return _OBJECTS[key]
+
+
+def _scene_objects(scene: Scene) -> tuple[SceneObject, ...]:
     frame = frame_of(scene)
     out = []
     for body in scene.objects():

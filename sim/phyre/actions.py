@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
+from functools import cache
 
 from sim.errors import BadActionError
 from sim.scene import Circle, Scene
@@ -101,7 +102,7 @@ def _segment_distance(px: float, py: float, ax: float, ay: float, bx: float, by:
     return math.hypot(px - (ax + t * dx), py - (ay + t * dy))
 
 
-def _inside(px: float, py: float, vertices: list[tuple[float, float]]) -> bool:
+def _inside(px: float, py: float, vertices: tuple[tuple[float, float], ...]) -> bool:
     # Convex, counter-clockwise vertices: inside when left of (or on) every edge.
     n = len(vertices)
     for i in range(n):
@@ -112,25 +113,33 @@ def _inside(px: float, py: float, vertices: list[tuple[float, float]]) -> bool:
     return True
 
 
+@cache
+def _geometry(scene: Scene) -> tuple[tuple[int, float, float, float, tuple], ...]:
+    # Per body shape: (index, x, y, circle radius or -1, world polygon vertices), once per scene.
+    out = []
+    for body in scene.bodies:
+        px, py = body.position
+        for shape, verts in zip(body.shapes, body.world_vertices(), strict=True):
+            radius = shape.radius if isinstance(shape, Circle) else -1.0
+            out.append((body.index, px, py, radius, tuple(verts)))
+    return tuple(out)
+
+
 def occluded_body(scene: Scene, ball: Ball) -> int | None:
     """Index of the first body the ball occludes (walls included), or None.
 
     Polygon: centre inside, or distance to it + 1e-5 < r. Circle: centre distance + 1e-5 < r + R.
     Exact touching is allowed (`src/simulator/image_to_box2d.cpp:210-228`, `geometry.h:146-163`).
     """
-    for body in scene.bodies:
-        px, py = body.position
-        for shape, verts in zip(body.shapes, body.world_vertices(), strict=True):
-            if isinstance(shape, Circle):
-                if math.hypot(ball.x - px, ball.y - py) + OCCLUSION_EPS < ball.r + shape.radius:
-                    return body.index
-                continue
-            if _inside(ball.x, ball.y, verts):
-                return body.index
-            distance = min(
-                _segment_distance(ball.x, ball.y, *verts[i], *verts[(i + 1) % len(verts)])
-                for i in range(len(verts))
-            )
-            if distance + OCCLUSION_EPS < ball.r:
-                return body.index
+    bx, by, r = ball.x, ball.y, ball.r
+    for index, px, py, radius, verts in _geometry(scene):
+        if radius >= 0:
+            if math.hypot(bx - px, by - py) + OCCLUSION_EPS < r + radius:
+                return index
+            continue
+        if _inside(bx, by, verts):
+            return index
+        n = len(verts)
+        if min(_segment_distance(bx, by, *verts[i], *verts[(i + 1) % n]) for i in range(n)) + OCCLUSION_EPS < r:
+            return index
     return None

@@ -1,4 +1,11 @@
-"""PHYRE's world on Box2D (PyPI `box2d`, pybox2d 2.3.10): the Engine behind the PHYRE environment."""
+"""PHYRE's world on Box2D (PyPI `box2d`, pybox2d 2.3.10): the Engine behind the PHYRE environment.
+
+Speed without changing a single outcome: Python looks at contacts only when Box2D has created one
+that matters (a ContactFilter hears every new contact; contacts of interest are then polled until
+they are gone or answered), and a rollout stops as soon as every dynamic body sleeps, because from
+then on every step repeats the last one. A contact listener would call into Python for every
+touching contact on every step (PreSolve/PostSolve), which doubles the cost of a step.
+"""
 
 from __future__ import annotations
 
@@ -21,14 +28,18 @@ VELOCITY_ITERATIONS = 15  # `task_utils.h:26`
 POSITION_ITERATIONS = 20  # `task_utils.h:27`
 STEPS_FOR_SOLUTION = 3 * 60  # kStepsForSolution, `task_utils.h:33`
 BALL_TOUCHING_THRESHOLD = 0.1 / 6.0  # metres, `src/simulator/task_validation.cpp:25`
-# How often to look whether every dynamic body sleeps: once they all do nothing can change, so
-# the rest of the rollout is known without stepping it. Any value gives the same outcome.
+# How often to look whether every dynamic body sleeps (any value gives the same outcome).
 SLEEP_CHECK_EVERY = 16
 # The chain event is the goal body's first change of motion once the action body has touched
-# something: a step whose velocity change departs from the previous step's by more than this
-# (m/s; free fall and rest both keep it constant) or whose spin change does (rad/s).
+# something: sampled every CHAIN_EVERY steps, a velocity change that departs from the previous
+# sample's by more than CHAIN_JERK m/s (free fall and rest both keep it constant), or a spin change
+# departing by more than CHAIN_SPIN_JERK rad/s.
+CHAIN_EVERY = 4
 CHAIN_JERK = 0.5
 CHAIN_SPIN_JERK = 0.5
+
+_edges = Box2D.b2Body._b2Body__GetContactList_internal  # the raw list: no Python list per call
+_is_touching = Box2D.b2Contact._b2Contact__IsTouching
 
 
 def _p2m(value: float) -> float:
@@ -36,23 +47,21 @@ def _p2m(value: float) -> float:
     return float(np.float32(value) / PIXELS_IN_METER)
 
 
-def _add_body(world: Box2D.b2World, body: Body) -> Box2D.b2Body:
-    b2body = world.CreateBody(
-        Box2D.b2BodyDef(
-            type=Box2D.b2_dynamicBody if body.dynamic else Box2D.b2_staticBody,
-            position=(_p2m(body.position[0]), _p2m(body.position[1])),
-            angle=body.angle,
-            angularDamping=ANGULAR_DAMPING,
-            linearDamping=0.0,
-        )
+def _body_defs(body: Body) -> tuple[Box2D.b2BodyDef, tuple[Box2D.b2FixtureDef, ...]]:
+    body_def = Box2D.b2BodyDef(
+        type=Box2D.b2_dynamicBody if body.dynamic else Box2D.b2_staticBody,
+        position=(_p2m(body.position[0]), _p2m(body.position[1])),
+        angle=body.angle,
+        angularDamping=ANGULAR_DAMPING,
+        linearDamping=0.0,
     )
-    b2body.userData = body.index
+    fixtures = []
     for shape in body.shapes:
         if isinstance(shape, Circle):
             b2shape = Box2D.b2CircleShape(radius=_p2m(shape.radius))
         else:
             b2shape = Box2D.b2PolygonShape(vertices=[(_p2m(x), _p2m(y)) for x, y in shape.vertices])
-        b2body.CreateFixture(
+        fixtures.append(
             Box2D.b2FixtureDef(
                 shape=b2shape,
                 density=DENSITY if body.dynamic else 0.0,
@@ -60,14 +69,37 @@ def _add_body(world: Box2D.b2World, body: Body) -> Box2D.b2Body:
                 restitution=RESTITUTION,
             )
         )
-    return b2body
+    return body_def, tuple(fixtures)
 
 
-class _Contacts(Box2D.b2ContactListener):
-    """Counts touching contacts of the goal pair and notes the action body's touches.
+# Body and fixture definitions per scene: Box2D copies them into each new world, so a task's
+# definitions are built once per process and reused by all its rollouts.
+_SCENE_DEFS: dict[tuple[str, str], list[tuple[Box2D.b2BodyDef, tuple[Box2D.b2FixtureDef, ...]]]] = {}
 
-    Box2D calls BeginContact/EndContact exactly when a contact's IsTouching() flips, so touching is
-    known without walking contact lists after every step, and Python runs only on those flips.
+
+def _scene_defs(scene: Scene) -> list[tuple[Box2D.b2BodyDef, tuple[Box2D.b2FixtureDef, ...]]]:
+    key = (scene.env, scene.task_id)
+    defs = _SCENE_DEFS.get(key)
+    if defs is None:
+        defs = _SCENE_DEFS[key] = [_body_defs(body) for body in scene.bodies]
+    return defs
+
+
+def _create(world: Box2D.b2World, defs: tuple, index: int) -> Box2D.b2Body:
+    body_def, fixtures = defs
+    body = world.CreateBody(body_def)
+    body.userData = index
+    for fixture in fixtures:
+        body.CreateFixture(fixture)
+    return body
+
+
+class _NewContacts(Box2D.b2ContactFilter):
+    """Hears each contact Box2D creates (fat AABBs begin to overlap) and raises the matching flag.
+
+    Returning True keeps Box2D's default filtering: every fixture here has the default filter data.
+    A contact between two bodies exists whenever they touch, so only the bodies flagged here can be
+    touching; they are polled until their contact is gone.
     """
 
     def __init__(self, goal: tuple[int, int], action_index: int, walls: frozenset[int]) -> None:
@@ -75,35 +107,54 @@ class _Contacts(Box2D.b2ContactListener):
         self.goal = goal
         self.action_index = action_index
         self.walls = walls
-        self.goal_touching = 0
-        self.action_touching: dict[int, int] = {}
-        self.action_changed = False
-        # (other index, point, other's velocity and spin before, action body's velocity before)
-        self.hit: tuple[int, tuple[float, float], tuple[float, float], float, tuple[float, float]] | None = None
+        self.goal_pair = False
+        self.action_any = False
+        self.action_body: dict[int, tuple] = {}  # non-wall index -> velocities when created
 
-    def BeginContact(self, contact: Box2D.b2Contact) -> None:  # noqa: N802 (Box2D's name)
-        a, b = contact.fixtureA.body, contact.fixtureB.body
+    def ShouldCollide(self, fixture_a: Box2D.b2Fixture, fixture_b: Box2D.b2Fixture) -> bool:  # noqa: N802
+        a, b = fixture_a.body, fixture_b.body
         ia, ib = a.userData, b.userData
         if (ia, ib) == self.goal or (ib, ia) == self.goal:
-            self.goal_touching += 1
+            self.goal_pair = True
         if self.action_index in (ia, ib):
+            self.action_any = True
             other, ball = (b, a) if ia == self.action_index else (a, b)
             index = other.userData
-            self.action_touching[index] = self.action_touching.get(index, 0) + 1
-            self.action_changed = True
-            if self.hit is None and index not in self.walls:
-                # Called before the step's velocity solve: these are the velocities before impact.
-                point = _contact_point(contact, tuple(ball.position))
-                self.hit = (index, point, tuple(other.linearVelocity), other.angularVelocity,
-                            tuple(ball.linearVelocity))
+            if index not in self.walls and index not in self.action_body:
+                # Called after this step's velocity solve, before any impact through this contact.
+                self.action_body[index] = _velocities(other, ball)
+        return True
 
-    def EndContact(self, contact: Box2D.b2Contact) -> None:  # noqa: N802
-        ia, ib = contact.fixtureA.body.userData, contact.fixtureB.body.userData
-        if (ia, ib) == self.goal or (ib, ia) == self.goal:
-            self.goal_touching -= 1
-        if self.action_index in (ia, ib):
-            self.action_touching[ib if ia == self.action_index else ia] -= 1
-            self.action_changed = True
+
+def _velocities(other: Box2D.b2Body, ball: Box2D.b2Body) -> tuple:
+    return tuple(other.linearVelocity), other.angularVelocity, tuple(ball.linearVelocity)
+
+
+def _touching_with(body: Box2D.b2Body, other_index: int) -> tuple[bool, bool, Box2D.b2Contact | None]:
+    """(a contact with `other_index` exists, one is touching, the touching one)."""
+    exists = False
+    edge = _edges(body)
+    while edge is not None:
+        if edge.other.userData == other_index:
+            exists = True
+            contact = edge.contact
+            if _is_touching(contact):
+                return True, True, contact
+        edge = edge.next
+    return exists, False, None
+
+
+def _touching_all(body: Box2D.b2Body) -> tuple[bool, list[tuple[int, Box2D.b2Contact]]]:
+    """(the body has any contact, [(other index, contact)] of the touching ones)."""
+    touching = []
+    edge = _edges(body)
+    exists = edge is not None
+    while edge is not None:
+        contact = edge.contact
+        if _is_touching(contact):
+            touching.append((edge.other.userData, contact))
+        edge = edge.next
+    return exists, touching
 
 
 def _contact_point(contact: Box2D.b2Contact, fallback: tuple[float, float]) -> tuple[float, float]:
@@ -128,39 +179,65 @@ class Box2DEngine:
     ) -> Trace:
         """Simulate until solved (goal held 180 consecutive steps), asleep, or `max_steps`."""
         world = Box2D.b2World(gravity=(0.0, GRAVITY), doSleep=True)
-        bodies = [_add_body(world, body) for body in scene.bodies]
-        ball = _add_body(world, action_body) if action_body is not None else None
-        if ball is not None:
-            ball.userData = len(scene.bodies)
-            bodies.append(ball)
         walls = frozenset(b.index for b in scene.bodies if b.is_wall)
-        listener = _Contacts((scene.goal.body1, scene.goal.body2), len(scene.bodies) if ball else -1, walls)
-        world.contactListener = listener
+        goal = (scene.goal.body1, scene.goal.body2)
+        action_index = len(scene.bodies) if action_body is not None else -1
+        new = _NewContacts(goal, action_index, walls)
+        world.contactFilter = new  # before any body, so that no contact is created unheard
+        bodies = [_create(world, defs, i) for i, defs in enumerate(_scene_defs(scene))]
+        ball = _create(world, _body_defs(action_body), action_index) if action_body is not None else None
+        if ball is not None:
+            bodies.append(ball)
         dynamic = [b for b in bodies if b.type == Box2D.b2_dynamicBody]
         two_balls = _two_ball_radius(scene)
-        body1, body2 = bodies[scene.goal.body1], bodies[scene.goal.body2]
+        body1, body2 = bodies[goal[0]], bodies[goal[1]]
 
         frames: list[Frame] = []
         solved_count = 0
         solved = False
         holds = False
+        goal_watch = False
         first_contact: tuple[int, ...] = ()
         first_contact_step: int | None = None
         first_collision: Collision | None = None
         chain: Motion | None = None
         last_v, last_w, last_dv, last_dw = (0.0, 0.0), 0.0, (0.0, 0.0), 0.0
+        world_step = world.Step  # bound once: the loop below is the hot path
         step = 0
         while step < max_steps:
-            world.Step(TIME_STEP, VELOCITY_ITERATIONS, POSITION_ITERATIONS)
-            if listener.action_changed:
-                listener.action_changed = False
-                if first_contact_step is None:
-                    touched = tuple(sorted(i for i, n in listener.action_touching.items() if n > 0))
-                    if touched:
-                        first_contact, first_contact_step = touched, step
-            if first_collision is None and listener.hit is not None:
-                first_collision = _collision(step, listener.hit, bodies[listener.hit[0]], ball)
-            if chain is None:
+            if first_collision is None and new.action_body:
+                # Refresh "before" velocities of bodies the ball may hit on this step.
+                for index in new.action_body:
+                    new.action_body[index] = _velocities(bodies[index], ball)
+            world_step(TIME_STEP, VELOCITY_ITERATIONS, POSITION_ITERATIONS)
+
+            # The goal relation: only a pair with a contact can be touching.
+            if new.goal_pair:
+                new.goal_pair, goal_watch = False, True
+            if goal_watch:
+                exists, touching, _ = _touching_with(body1, goal[1])
+                goal_watch = exists
+                if two_balls is not None:
+                    p, q = body1.position, body2.position
+                    holds = exists and math.hypot(p[0] - q[0], p[1] - q[1]) < two_balls
+                else:
+                    holds = touching
+            else:
+                holds = False
+
+            # The action body's first touch of anything, and of a non-wall body.
+            if new.action_any and (first_contact_step is None or (first_collision is None and new.action_body)):
+                exists, touching = _touching_all(ball)
+                if not exists:
+                    new.action_any = False
+                if touching and first_contact_step is None:
+                    first_contact, first_contact_step = tuple(sorted({i for i, _ in touching})), step
+                if first_collision is None:
+                    first_collision = _first_collision(step, touching, new.action_body, bodies, ball)
+                    if first_collision is None:
+                        _forget_gone(new.action_body, ball)
+
+            if chain is None and step % CHAIN_EVERY == 0:
                 v, w = body1.linearVelocity, body1.angularVelocity
                 dv, dw = (v[0] - last_v[0], v[1] - last_v[1]), w - last_w
                 if first_contact_step is not None and (
@@ -169,11 +246,7 @@ class Box2DEngine:
                 ):
                     chain = Motion(step=step, position=_pixels(body1.position), velocity=_pixels(v), spin=float(w))
                 last_v, last_w, last_dv, last_dw = (v[0], v[1]), w, dv, dw
-            if two_balls is not None:
-                p, q = body1.position, body2.position
-                holds = math.hypot(p[0] - q[0], p[1] - q[1]) < two_balls
-            else:
-                holds = listener.goal_touching > 0
+
             if holds:
                 solved_count += 1
                 if solved_count >= STEPS_FOR_SOLUTION:
@@ -194,7 +267,7 @@ class Box2DEngine:
             step += 1
         if frame_every:
             frames.append(_frame(min(step, max_steps - 1), bodies))
-        world.contactListener = None
+        world.contactFilter = None
         return Trace(
             steps=step,
             solved=solved,
@@ -206,17 +279,17 @@ class Box2DEngine:
         )
 
 
-def _two_ball_radius(scene: Scene) -> float | None:
-    # Ball-ball special case (`task_validation.cpp:332-342, 380-387`): touching is centre distance
-    # < r1 + r2 + 0.1 px when both goal bodies are single circles.
-    b1, b2 = scene.bodies[scene.goal.body1], scene.bodies[scene.goal.body2]
-    if len(b1.shapes) == 1 == len(b2.shapes) and isinstance(b1.shapes[0], Circle) and isinstance(b2.shapes[0], Circle):
-        return _p2m(b1.shapes[0].radius) + _p2m(b2.shapes[0].radius) + BALL_TOUCHING_THRESHOLD
-    return None
-
-
-def _collision(step: int, hit: tuple, other: Box2D.b2Body, ball: Box2D.b2Body) -> Collision:
-    index, point, v_before, w_before, ball_before = hit
+def _first_collision(
+    step: int, touching: list[tuple[int, Box2D.b2Contact]], before: dict[int, tuple],
+    bodies: list[Box2D.b2Body], ball: Box2D.b2Body,
+) -> Collision | None:
+    # Lowest index among the non-wall bodies first touched on this step.
+    hits = sorted(((i, c) for i, c in touching if i in before), key=lambda hit: hit[0])
+    if not hits:
+        return None
+    index, contact = hits[0]
+    other = bodies[index]
+    v_before, w_before, ball_before = before[index]
     if other.type == Box2D.b2_dynamicBody:
         v_after, w_after = tuple(other.linearVelocity), other.angularVelocity
     else:  # a static body does not move: report the action body's own rebound
@@ -224,11 +297,32 @@ def _collision(step: int, hit: tuple, other: Box2D.b2Body, ball: Box2D.b2Body) -
     return Collision(
         step=step,
         body=index,
-        point=_pixels(point),
+        point=_pixels(_contact_point(contact, tuple(ball.position))),
         velocity_change=_pixels((v_after[0] - v_before[0], v_after[1] - v_before[1])),
         spin_change=float(w_after - w_before),
         incoming=_pixels(ball_before),
     )
+
+
+def _forget_gone(candidates: dict[int, tuple], ball: Box2D.b2Body) -> None:
+    # Drop candidates whose contact with the ball no longer exists (the filter re-adds them).
+    present = set()
+    edge = _edges(ball)
+    while edge is not None:
+        present.add(edge.other.userData)
+        edge = edge.next
+    for index in [i for i in candidates if i not in present]:
+        del candidates[index]
+
+
+def _two_ball_radius(scene: Scene) -> float | None:
+    # Ball-ball special case (`task_validation.cpp:332-342, 380-387`): touching is centre distance
+    # < r1 + r2 + 0.1 px when both goal bodies are single circles. Such a distance implies
+    # overlapping fat AABBs, hence an existing contact, which is what gates the check.
+    b1, b2 = scene.bodies[scene.goal.body1], scene.bodies[scene.goal.body2]
+    if len(b1.shapes) == 1 == len(b2.shapes) and isinstance(b1.shapes[0], Circle) and isinstance(b2.shapes[0], Circle):
+        return _p2m(b1.shapes[0].radius) + _p2m(b2.shapes[0].radius) + BALL_TOUCHING_THRESHOLD
+    return None
 
 
 def _frame(step: int, bodies: list[Box2D.b2Body]) -> Frame:
