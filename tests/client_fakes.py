@@ -20,14 +20,20 @@ from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
 from typing import Any
 from urllib.parse import parse_qs, urlsplit
 
+
 def _png_1x1() -> bytes:
     """A valid 1x1 RGB PNG, built here."""
+
     def chunk(kind: bytes, data: bytes) -> bytes:
         return struct.pack(">I", len(data)) + kind + data + struct.pack(">I", zlib.crc32(kind + data))
 
     header = struct.pack(">IIBBBBB", 1, 1, 8, 2, 0, 0, 0)
-    return b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", header) + chunk(b"IDAT", zlib.compress(b"\x00\x10\x80\x10")) \
+    return (
+        b"\x89PNG\r\n\x1a\n"
+        + chunk(b"IHDR", header)
+        + chunk(b"IDAT", zlib.compress(b"\x00\x10\x80\x10"))
         + chunk(b"IEND", b"")
+    )
 
 
 PNG_1X1 = _png_1x1()
@@ -117,8 +123,9 @@ class LoopbackServer:
 
         self._server = _Server(("127.0.0.1", 0), Handler)
         self.url = f"http://127.0.0.1:{self._server.server_address[1]}"
-        self._thread = threading.Thread(target=self._server.serve_forever, kwargs={"poll_interval": 0.02},
-                                        daemon=True)
+        self._thread = threading.Thread(
+            target=self._server.serve_forever, kwargs={"poll_interval": 0.02}, daemon=True
+        )
 
     def __enter__(self) -> LoopbackServer:
         self._thread.start()
@@ -155,14 +162,23 @@ def stub_breakdown(task_id: str, completion: str) -> dict[str, Any]:
     p = 0.9 if success else 0.1
     placement, collision, grounding = 0.5, 0.25, round(min(1.0, len(completion) / 100), 6)
     gated = p * (1 + placement + collision)
-    return {"gated": gated, "grounding": grounding, "placement": placement, "collision": collision,
-            "p_success": p, "success": success, "format_ok": "<action>" in completion,
-            "action": [10, 20, 5], "score": gated + grounding, "details": {"task": task_id},
-            "reward_version": "stub-1"}
+    return {
+        "gated": gated,
+        "grounding": grounding,
+        "placement": placement,
+        "collision": collision,
+        "p_success": p,
+        "success": success,
+        "format_ok": "<action>" in completion,
+        "action": [10, 20, 5],
+        "score": gated + grounding,
+        "details": {"task": task_id},
+        "reward_version": "stub-1",
+    }
 
 
 class StubService(LoopbackServer):
-    """The assumed API: tasks 00000:000..00000:004 in env `phyre` (split `cross1`); task `missing` fails per item.
+    """The assumed API: tasks 00000:000..00000:004 in env `phyre`; task `missing` fails per item.
 
     `fail_next` makes the next N requests answer 503 (to prove adapters retry or report failure).
     """
@@ -175,7 +191,9 @@ class StubService(LoopbackServer):
 
     def _item(self, item: dict[str, Any]) -> dict[str, Any]:
         if item.get("task_id") == "missing":
-            return {"error": {"code": "unknown_task", "message": "unknown task id 'missing'", "field": "task_id"}}
+            return {
+                "error": {"code": "unknown_task", "message": "unknown task id 'missing'", "field": "task_id"}
+            }
         return stub_breakdown(str(item.get("task_id")), str(item.get("completion", "")))
 
     def _answer(self, seen: Seen) -> Step:
@@ -190,6 +208,7 @@ class StubService(LoopbackServer):
                 return Step(200, {"results": [self._item(item) for item in body["items"]]})
             return Step(200, self._item(body))
         if path == "/simulate" and isinstance(body, dict):
+
             def outcome(item: dict[str, Any]) -> dict[str, Any]:
                 return {"status": "SOLVED", "invalid_reason": None, "task_id": item.get("task_id")}
 
@@ -199,7 +218,10 @@ class StubService(LoopbackServer):
         if path == "/dqn" and isinstance(body, dict):
             return Step(200, {"p_success": [0.5 for _ in body["actions"]]})
         if path == "/get_reward" and isinstance(body, dict):
-            rewards = [stub_breakdown(str(label), q)["score"] for q, label in zip(body["query"], body["labels"])]
+            rewards = [
+                stub_breakdown(str(label), q)["score"]
+                for q, label in zip(body["query"], body["labels"], strict=True)
+            ]
             return Step(200, {"rewards": rewards, "scores": rewards, "extra_logs": {}})
         if path == "/tasks":
             if query.get("env") != ["phyre"]:
@@ -211,10 +233,18 @@ class StubService(LoopbackServer):
             if tail == "/image.png":
                 return Step(200, PNG_1X1)
             if tail == "/prompt":
-                return Step(200, {"env": env, "task_id": task_id, "prompt": f"Solve task {task_id}. <image>",
-                                  "image_url": f"/tasks/{env}/{task_id}/image.png"})
-            return Step(200, {"env": env, "task_id": task_id, "description": "make green touch blue",
-                              "objects": []})
+                return Step(
+                    200,
+                    {
+                        "env": env,
+                        "task_id": task_id,
+                        "prompt": f"Solve task {task_id}. <image>",
+                        "image_url": f"/tasks/{env}/{task_id}/image.png",
+                    },
+                )
+            return Step(
+                200, {"env": env, "task_id": task_id, "description": "make green touch blue", "objects": []}
+            )
         if path in ("/healthz", "/readyz"):
             return Step(200, {"status": "ok"})
         return Step(404, {"detail": "Not Found"})

@@ -7,9 +7,8 @@ import time
 
 import httpx
 import pytest
-from client_fakes import ScriptedServer, Step, StubService, stub_breakdown
-
 import vaora_client as vc
+from client_fakes import ScriptedServer, Step, StubService, stub_breakdown
 
 OK = Step(200, stub_breakdown("t", "SOLVED <action>"))
 FAST = vc.RetryPolicy(max_attempts=4, backoff_initial=0.01, backoff_max=0.05, total=10.0)
@@ -30,18 +29,30 @@ def test_429_honours_retry_after_then_succeeds() -> None:
 
 
 def test_503_and_dropped_connection_are_retried() -> None:
-    script = {"/reward": [Step(503, {"error": {"code": "busy", "message": "pool full"}}), Step(drop=True), OK]}
+    script = {
+        "/reward": [Step(503, {"error": {"code": "busy", "message": "pool full"}}), Step(drop=True), OK]
+    }
     with ScriptedServer(script) as server, vc.Client(server.url, retry=FAST) as client:
         assert reward(client).score == pytest.approx(OK.body["score"])
     assert len(server.attempts("/reward")) == 3
 
 
-@pytest.mark.parametrize("status,error", [(400, vc.BadRequestError), (404, vc.NotFoundError),
-                                          (413, vc.PayloadTooLargeError), (422, vc.BadRequestError),
-                                          (409, vc.HTTPStatusError)])
+@pytest.mark.parametrize(
+    "status,error",
+    [
+        (400, vc.BadRequestError),
+        (404, vc.NotFoundError),
+        (413, vc.PayloadTooLargeError),
+        (422, vc.BadRequestError),
+        (409, vc.HTTPStatusError),
+    ],
+)
 def test_other_4xx_never_retried(status: int, error: type[vc.HTTPStatusError]) -> None:
     body = {"error": {"code": "limit", "message": "completion over 16384 chars", "field": "completion"}}
-    with ScriptedServer({"/reward": [Step(status, body)]}) as server, vc.Client(server.url, retry=FAST) as client:
+    with (
+        ScriptedServer({"/reward": [Step(status, body)]}) as server,
+        vc.Client(server.url, retry=FAST) as client,
+    ):
         with pytest.raises(error) as info:
             reward(client)
     assert len(server.attempts("/reward")) == 1
@@ -54,7 +65,11 @@ def test_fastapi_validation_detail_is_read() -> None:
     with ScriptedServer({"/reward": [Step(422, body)]}) as server, vc.Client(server.url) as client:
         with pytest.raises(vc.BadRequestError) as info:
             reward(client)
-    assert (info.value.code, info.value.field, info.value.message) == ("missing", "items.0.task_id", "field required")
+    assert (info.value.code, info.value.field, info.value.message) == (
+        "missing",
+        "items.0.task_id",
+        "field required",
+    )
 
 
 def test_no_retry_storm_attempts_bounded() -> None:
@@ -113,7 +128,9 @@ def test_connection_refused_is_connect_error() -> None:
 
 
 def test_batch_in_order_with_item_errors_and_split() -> None:
-    items = [vc.RewardItem("phyre", "missing" if i % 3 == 1 else "00000:000", f"c{i} SOLVED") for i in range(7)]
+    items = [
+        vc.RewardItem("phyre", "missing" if i % 3 == 1 else "00000:000", f"c{i} SOLVED") for i in range(7)
+    ]
     with StubService() as server, vc.Client(server.url, max_batch_size=3) as client:
         results = client.reward_batch(items)
     assert len(server.attempts("/reward")) == 3  # 3 + 3 + 1
@@ -147,7 +164,10 @@ def test_every_endpoint_against_stub() -> None:
         with pytest.raises(vc.NotFoundError):
             client.tasks("nope")
     assert server.attempts("/tasks")[0].path == "/tasks?env=phyre&split=cross1"
-    assert server.attempts("/reward")[0].body == {"outcome": {"env": "phyre", "objects": []}, "completion": "text"}
+    assert server.attempts("/reward")[0].body == {
+        "outcome": {"env": "phyre", "objects": []},
+        "completion": "text",
+    }
 
 
 def test_readyz_not_ready_is_one_attempt() -> None:
@@ -194,9 +214,12 @@ def test_sync_client_thread_safe_cap() -> None:
 
 def test_mock_transport_outer_edge_decoding() -> None:
     """Tolerant decoding: nested breakdowns, bare lists, string errors, `action_status`."""
+
     def handler(request: httpx.Request) -> httpx.Response:
         if request.url.path == "/reward":
-            return httpx.Response(200, json=[{"breakdown": {"gated": 1, "grounding": 0.5}}, {"error": "boom"}])
+            return httpx.Response(
+                200, json=[{"breakdown": {"gated": 1, "grounding": 0.5}}, {"error": "boom"}]
+            )
         if request.url.path == "/simulate":
             return httpx.Response(200, json={"outcome": {"action_status": "NOT_SOLVED"}})
         if request.url.path == "/tasks":
@@ -204,7 +227,9 @@ def test_mock_transport_outer_edge_decoding() -> None:
         return httpx.Response(200, text="plain prompt", headers={"content-type": "text/plain"})
 
     with vc.Client("http://vaora.test", transport=httpx.MockTransport(handler)) as client:
-        first, second = client.reward_batch([vc.RewardItem("phyre", "a", "x"), vc.RewardItem("phyre", "b", "y")])
+        first, second = client.reward_batch(
+            [vc.RewardItem("phyre", "a", "x"), vc.RewardItem("phyre", "b", "y")]
+        )
         assert first.score == 1.5 and isinstance(second, vc.ItemError) and second.message == "boom"
         assert client.simulate("phyre", "a", [1, 2, 3]).status == "NOT_SOLVED"
         assert client.tasks("phyre") == ["a", "b"]
@@ -229,3 +254,14 @@ def test_url_from_environment(monkeypatch: pytest.MonkeyPatch) -> None:
     client = vc.Client()
     assert str(client._url("/reward")) == "http://10.0.0.9:9000/api/reward"
     client.close()
+
+
+def test_async_split_batch_failure_raises_the_typed_error() -> None:
+    script = {"/reward": [Step(200, {"results": [OK.body, OK.body]}), Step(400, {"detail": "bad item"})]}
+
+    async def main(url: str) -> None:
+        async with vc.AsyncClient(url, max_batch_size=2, retry=FAST) as client:
+            await client.reward_batch([vc.RewardItem("phyre", "t", "x")] * 4)
+
+    with ScriptedServer(script) as server, pytest.raises(vc.BadRequestError, match="bad item"):
+        asyncio.run(main(server.url))

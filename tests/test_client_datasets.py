@@ -7,7 +7,6 @@ from pathlib import Path
 
 import pytest
 from client_fakes import PNG_1X1, StubService
-
 from vaora_client import AsyncClient
 from vaora_client.datasets import IMAGE_TOKEN, build_dataset, fetch_rows, trl_rows, verl_rows
 
@@ -25,7 +24,10 @@ def test_rows_carry_prompt_image_and_task_id() -> None:
         rows = _rows(server.url, limit=3)
     assert [r.task_id for r in rows] == StubService.TASKS[:3] and rows[0].image_png == PNG_1X1
     verl = verl_rows(rows)
-    assert verl[1]["extra_info"]["task_id"] == "00000:001" and verl[1]["reward_model"]["ground_truth"] == "00000:001"
+    assert (
+        verl[1]["extra_info"]["task_id"] == "00000:001"
+        and verl[1]["reward_model"]["ground_truth"] == "00000:001"
+    )
     assert verl[1]["prompt"][0]["content"].count(IMAGE_TOKEN) == 1  # one image token per image
     assert verl[1]["data_source"] == "vaora/phyre" and verl[1]["images"] == [{"bytes": PNG_1X1}]
     trl = trl_rows(rows)
@@ -36,6 +38,7 @@ def test_build_writes_parquet_and_hf_dataset(tmp_path: Path) -> None:
     pq = pytest.importorskip("pyarrow.parquet")
     datasets = pytest.importorskip("datasets")
     with StubService() as server:
+
         async def main():
             async with AsyncClient(server.url) as client:
                 return await build_dataset(client, "phyre", "cross1", tmp_path)

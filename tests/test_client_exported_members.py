@@ -15,7 +15,13 @@ PACKAGE = Path(vaora_client.__file__).parent
 
 
 def test_all_sorted_and_complete() -> None:
-    for module in (vaora_client, vaora_client.errors, vaora_client.models, vaora_client.trl, vaora_client.verl):
+    for module in (
+        vaora_client,
+        vaora_client.errors,
+        vaora_client.models,
+        vaora_client.trl,
+        vaora_client.verl,
+    ):
         names = module.__all__
         assert names == sorted(names), module.__name__
         for name in names:

@@ -13,8 +13,20 @@ import pytest
 from client_fakes import StubService
 
 CLIENTS = Path(__file__).resolve().parents[1] / "clients"
-SERVER_PACKAGES = ["fastapi", "uvicorn", "starlette", "pydantic", "torch", "pymunk", "Box2D", "numpy", "PIL",
-                   "sim", "service", "expert"]
+SERVER_PACKAGES = [
+    "fastapi",
+    "uvicorn",
+    "starlette",
+    "pydantic",
+    "torch",
+    "pymunk",
+    "Box2D",
+    "numpy",
+    "PIL",
+    "sim",
+    "service",
+    "expert",
+]
 PROBE = """
 import importlib.util, json, sys
 forbidden = {forbidden!r}
@@ -39,23 +51,42 @@ def test_fresh_venv_has_no_server_packages_and_client_works(tmp_path: Path) -> N
     target = tmp_path / "venv"
     venv.EnvBuilder(with_pip=True, system_site_packages=False).create(target)
     python = target / "bin" / "python"
-    install = subprocess.run([str(python), "-m", "pip", "install", "-q", str(CLIENTS)], cwd=tmp_path, env=_env(),
-                             capture_output=True, text=True, timeout=240)
+    install = subprocess.run(
+        [str(python), "-m", "pip", "install", "-q", str(CLIENTS)],
+        cwd=tmp_path,
+        env=_env(),
+        capture_output=True,
+        text=True,
+        timeout=240,
+    )
     if install.returncode != 0 and "No matching distribution" in install.stderr:
         pytest.skip(f"no package index reachable for httpx: {install.stderr[-300:]}")
     assert install.returncode == 0, install.stderr[-2000:]
-    freeze = subprocess.run([str(python), "-m", "pip", "freeze"], cwd=tmp_path, env=_env(), capture_output=True,
-                            text=True, check=True).stdout.lower()
+    freeze = subprocess.run(
+        [str(python), "-m", "pip", "freeze"],
+        cwd=tmp_path,
+        env=_env(),
+        capture_output=True,
+        text=True,
+        check=True,
+    ).stdout.lower()
     assert "vaora-client" in freeze or "vaora_client" in freeze
     for name in ("fastapi", "torch", "pymunk", "box2d", "uvicorn", "vaora-service"):
         assert f"{name}==" not in freeze, freeze
     with StubService() as server:
         probe = PROBE.format(forbidden=SERVER_PACKAGES, url=server.url)
-        run = subprocess.run([str(python), "-c", probe], cwd=tmp_path, env=_env(), capture_output=True, text=True,
-                             timeout=60)
+        run = subprocess.run(
+            [str(python), "-c", probe], cwd=tmp_path, env=_env(), capture_output=True, text=True, timeout=60
+        )
         assert run.returncode == 0, run.stderr[-2000:]
-        cli = subprocess.run([str(target / "bin" / "vaora-client"), "--help"], cwd=tmp_path, env=_env(),
-                             capture_output=True, text=True, timeout=60)
+        cli = subprocess.run(
+            [str(target / "bin" / "vaora-client"), "--help"],
+            cwd=tmp_path,
+            env=_env(),
+            capture_output=True,
+            text=True,
+            timeout=60,
+        )
     report = json.loads(run.stdout)
     assert report["found"] == [] and report["loaded"] == []
     assert report["score"] > 0 and report["tasks"] == 5

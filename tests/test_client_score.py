@@ -8,14 +8,20 @@ from pathlib import Path
 
 import pytest
 from client_fakes import StubService, stub_breakdown
-
 from vaora_client import RetryPolicy
 from vaora_client.score import ScoreJob, score_file
 
 
 def _write_input(path: Path, n: int) -> list[dict]:
-    rows = [{"id": i, "env": "phyre", "task_id": "missing" if i == 5 else f"00000:00{i % 5}",
-             "completion": f"SOLVED <action> {i}" if i % 2 else f"miss {i}"} for i in range(n)]
+    rows = [
+        {
+            "id": i,
+            "env": "phyre",
+            "task_id": "missing" if i == 5 else f"00000:00{i % 5}",
+            "completion": f"SOLVED <action> {i}" if i % 2 else f"miss {i}",
+        }
+        for i in range(n)
+    ]
     lines = [json.dumps(r) for r in rows]
     lines.insert(3, "")  # blank lines are skipped
     lines.insert(7, "{not json")
@@ -30,8 +36,18 @@ def _read(path: Path) -> list[dict]:
 def test_scores_in_order_with_errors(tmp_path: Path) -> None:
     rows = _write_input(tmp_path / "in.jsonl", 23)
     with StubService() as server:
-        summary = asyncio.run(score_file(ScoreJob(tmp_path / "in.jsonl", tmp_path / "out.jsonl", server.url,
-                                                  concurrency=3, batch_size=4, progress=False)))
+        summary = asyncio.run(
+            score_file(
+                ScoreJob(
+                    tmp_path / "in.jsonl",
+                    tmp_path / "out.jsonl",
+                    server.url,
+                    concurrency=3,
+                    batch_size=4,
+                    progress=False,
+                )
+            )
+        )
     out = _read(tmp_path / "out.jsonl")
     assert len(out) == 24 and summary.scored == 24 and summary.failed == 2 and summary.stopped is None
     ids = [r.get("id") for r in out if "line" not in r]
@@ -41,14 +57,18 @@ def test_scores_in_order_with_errors(tmp_path: Path) -> None:
     missing = next(r for r in out if r.get("id") == 5)
     assert missing["error"]["code"] == "unknown_task"
     first = next(r for r in out if r.get("id") == 1)
-    assert first["reward"]["score"] == pytest.approx(stub_breakdown("00000:001", rows[1]["completion"])["score"])
+    assert first["reward"]["score"] == pytest.approx(
+        stub_breakdown("00000:001", rows[1]["completion"])["score"]
+    )
     assert "lines/s" in summary.table() and "gated" in summary.table()
 
 
 def test_resume_after_torn_write(tmp_path: Path) -> None:
     _write_input(tmp_path / "in.jsonl", 12)
     with StubService() as server:
-        job = ScoreJob(tmp_path / "in.jsonl", tmp_path / "out.jsonl", server.url, batch_size=5, progress=False)
+        job = ScoreJob(
+            tmp_path / "in.jsonl", tmp_path / "out.jsonl", server.url, batch_size=5, progress=False
+        )
         asyncio.run(score_file(job))
         full = (tmp_path / "out.jsonl").read_text()
         lines = full.splitlines(keepends=True)
@@ -65,8 +85,14 @@ def test_dead_service_stops_early_and_keeps_done_work(tmp_path: Path) -> None:
     _write_input(tmp_path / "in.jsonl", 10)
     with StubService() as server:
         url = server.url
-    job = ScoreJob(tmp_path / "in.jsonl", tmp_path / "out.jsonl", url, batch_size=4, progress=False,
-                   retry=RetryPolicy(max_attempts=2, backoff_initial=0.01))
+    job = ScoreJob(
+        tmp_path / "in.jsonl",
+        tmp_path / "out.jsonl",
+        url,
+        batch_size=4,
+        progress=False,
+        retry=RetryPolicy(max_attempts=2, backoff_initial=0.01),
+    )
     summary = asyncio.run(score_file(job))
     assert summary.stopped and "connection failed" in summary.stopped
     assert (tmp_path / "out.jsonl").read_text() == ""

@@ -1,4 +1,4 @@
-"""The TRL adapter: the reward_funcs contract, pickling, one HTTP call per step, and a real GRPOTrainer step."""
+"""The TRL adapter: reward_funcs contract, pickling, one HTTP call per step, a real GRPOTrainer step."""
 
 from __future__ import annotations
 
@@ -6,15 +6,17 @@ import pickle
 from pathlib import Path
 
 import pytest
-from client_fakes import StubService, stub_breakdown
-
 import vaora_client.trl as vtrl
-from vaora_client.errors import BadRequestError
+from client_fakes import StubService, stub_breakdown
 from vaora_client.models import COMPONENTS
 
 PROMPTS = ["p0", "p1", "p2", "p3"]
-COMPLETIONS = ["SOLVED <action>", "nothing", [{"role": "assistant", "content": "SOLVED chat"}],
-               [{"role": "assistant", "content": [{"type": "text", "text": "multi"}, {"type": "image"}]}]]
+COMPLETIONS = [
+    "SOLVED <action>",
+    "nothing",
+    [{"role": "assistant", "content": "SOLVED chat"}],
+    [{"role": "assistant", "content": [{"type": "text", "text": "multi"}, {"type": "image"}]}],
+]
 TEXTS = ["SOLVED <action>", "nothing", "SOLVED chat", "multi"]
 TASKS = ["00000:001", "00000:002", "missing", "00000:003"]
 
@@ -33,10 +35,22 @@ def test_components_share_one_batched_request_per_step() -> None:
         funcs = vtrl.reward_funcs(("gated", "grounding", "success"), url=server.url)
         funcs = [pickle.loads(pickle.dumps(f)) for f in funcs]  # as a worker process would get them
         metrics: dict[str, float] = {}
-        outs = [f(prompts=PROMPTS, completions=COMPLETIONS, completion_ids=[[1]] * 4, task_id=TASKS,
-                  env=["phyre"] * 4, trainer_state=None, log_metric=metrics.__setitem__) for f in funcs]
+        outs = [
+            f(
+                prompts=PROMPTS,
+                completions=COMPLETIONS,
+                completion_ids=[[1]] * 4,
+                task_id=TASKS,
+                env=["phyre"] * 4,
+                trainer_state=None,
+                log_metric=metrics.__setitem__,
+            )
+            for f in funcs
+        ]
         assert len(server.attempts("/reward")) == 1
-        funcs[0](prompts=PROMPTS, completions=COMPLETIONS[::-1], task_id=TASKS[::-1])  # a new step: a new call
+        funcs[0](
+            prompts=PROMPTS, completions=COMPLETIONS[::-1], task_id=TASKS[::-1]
+        )  # a new step: a new call
         assert len(server.attempts("/reward")) == 2
         sent = [item["completion"] for item in server.attempts("/reward")[0].body["items"]]
     gated, grounding, success = outs
@@ -57,11 +71,12 @@ def test_service_down_gives_none_for_all() -> None:
 
 
 def test_missing_task_column_is_loud() -> None:
-    with pytest.raises(BadRequestError, match="task_id"):
+    with pytest.raises(ValueError, match="task_id"):
         vtrl.vaora_gated(prompts=PROMPTS, completions=TEXTS)
 
 
 # -- TRL's own GRPOTrainer (runs where trl is installed; not a dependency of the default suite) -----------
+
 
 def test_real_grpo_trainer_step(tmp_path: Path) -> None:
     pytest.importorskip("trl")
@@ -76,17 +91,41 @@ def test_real_grpo_trainer_step(tmp_path: Path) -> None:
     tok.pre_tokenizer = pre_tokenizers.ByteLevel(add_prefix_space=False)
     tok.decoder = decoders.ByteLevel()
     tokenizer = PreTrainedTokenizerFast(tokenizer_object=tok, eos_token="<eos>", pad_token="<eos>")
-    model = GPT2LMHeadModel(GPT2Config(vocab_size=len(vocab), n_positions=64, n_embd=16, n_layer=1, n_head=2,
-                                       eos_token_id=len(alphabet), pad_token_id=len(alphabet)))
-    dataset = Dataset.from_dict({"prompt": ["solve: ", "push: "] * 2, "task_id": ["00000:001", "00000:002"] * 2,
-                                 "env": ["phyre"] * 4})
+    model = GPT2LMHeadModel(
+        GPT2Config(
+            vocab_size=len(vocab),
+            n_positions=64,
+            n_embd=16,
+            n_layer=1,
+            n_head=2,
+            eos_token_id=len(alphabet),
+            pad_token_id=len(alphabet),
+        )
+    )
+    dataset = Dataset.from_dict(
+        {"prompt": ["solve: ", "push: "] * 2, "task_id": ["00000:001", "00000:002"] * 2, "env": ["phyre"] * 4}
+    )
     with StubService() as server:
-        args = GRPOConfig(output_dir=str(tmp_path / "out"), per_device_train_batch_size=4, num_generations=4,
-                          max_completion_length=6, max_steps=1, report_to=[], use_cpu=True, logging_steps=1,
-                          save_strategy="no", multi_objective_aggregation="normalize_then_sum",
-                          reward_weights=[1.0, 1.0])
-        trainer = GRPOTrainer(model=model, reward_funcs=vtrl.reward_funcs(("gated", "grounding"), url=server.url),
-                              args=args, train_dataset=dataset, processing_class=tokenizer)
+        args = GRPOConfig(
+            output_dir=str(tmp_path / "out"),
+            per_device_train_batch_size=4,
+            num_generations=4,
+            max_completion_length=6,
+            max_steps=1,
+            report_to=[],
+            use_cpu=True,
+            logging_steps=1,
+            save_strategy="no",
+            multi_objective_aggregation="normalize_then_sum",
+            reward_weights=[1.0, 1.0],
+        )
+        trainer = GRPOTrainer(
+            model=model,
+            reward_funcs=vtrl.reward_funcs(("gated", "grounding"), url=server.url),
+            args=args,
+            train_dataset=dataset,
+            processing_class=tokenizer,
+        )
         trainer.train()
         calls = server.attempts("/reward")
     assert len(calls) == 1 and len(calls[0].body["items"]) == 4  # one batched call for both components

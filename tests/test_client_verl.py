@@ -10,7 +10,6 @@ from typing import Any
 
 import pytest
 from client_fakes import StubService, stub_breakdown
-
 from vaora_client.verl import GDPO_REWARD_KEYS, RESULT_KEYS, compute_score
 
 
@@ -20,14 +19,26 @@ async def _call_with_kwargs_async(raw_fn: Any, extra_kwargs: dict, *args: Any, *
 
 
 def _as_verl_calls_it(url: str, rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
-    """What NaiveRewardManager.run_single does per sample (reward_manager/naive.py:62), all samples at once."""
+    """What NaiveRewardManager.run_single does per sample (reward_manager/naive.py:62), all at once."""
     fn = partial(_call_with_kwargs_async, compute_score, {"url": url})
 
     async def main() -> list[dict[str, Any]]:
-        return await asyncio.gather(*(
-            fn(data_source=row["data_source"], solution_str=row["text"], ground_truth=row["task_id"],
-               extra_info={"task_id": row["task_id"], "index": i, "num_turns": None, "rollout_reward_scores": {}})
-            for i, row in enumerate(rows)))
+        return await asyncio.gather(
+            *(
+                fn(
+                    data_source=row["data_source"],
+                    solution_str=row["text"],
+                    ground_truth=row["task_id"],
+                    extra_info={
+                        "task_id": row["task_id"],
+                        "index": i,
+                        "num_turns": None,
+                        "rollout_reward_scores": {},
+                    },
+                )
+                for i, row in enumerate(rows)
+            )
+        )
 
     return asyncio.run(main())
 
@@ -40,8 +51,14 @@ def test_signature_is_verls() -> None:
 
 
 def test_same_keys_for_every_sample_and_one_batched_request() -> None:
-    rows = [{"data_source": "vaora/phyre", "task_id": "missing" if i == 3 else "00000:001",
-             "text": f"SOLVED <action> {i}"} for i in range(16)]
+    rows = [
+        {
+            "data_source": "vaora/phyre",
+            "task_id": "missing" if i == 3 else "00000:001",
+            "text": f"SOLVED <action> {i}",
+        }
+        for i in range(16)
+    ]
     with StubService() as server:
         results = _as_verl_calls_it(server.url, rows)
     assert all(tuple(r) == RESULT_KEYS for r in results)
@@ -55,13 +72,18 @@ def test_same_keys_for_every_sample_and_one_batched_request() -> None:
 def test_service_down_gives_error_not_exception() -> None:
     with StubService() as server:
         url = server.url
-    results = _as_verl_calls_it(url + "/", [{"data_source": "vaora/phyre", "task_id": "00000:001", "text": "x"}])
+    results = _as_verl_calls_it(
+        url + "/", [{"data_source": "vaora/phyre", "task_id": "00000:001", "text": "x"}]
+    )
     (result,) = results
-    assert tuple(result) == RESULT_KEYS and result["score"] == 0.0 and result["error"].startswith("ConnectError")
+    assert (
+        tuple(result) == RESULT_KEYS and result["score"] == 0.0 and result["error"].startswith("ConnectError")
+    )
 
 
 def test_raise_on_error() -> None:
     with StubService() as server:
+
         async def main() -> None:
             await compute_score("vaora/phyre", "x", "missing", {}, url=server.url, raise_on_error=True)
 
@@ -70,6 +92,7 @@ def test_raise_on_error() -> None:
 
 
 # -- verl's own code (runs where verl is installed; it is not a dependency of the default suite) ----------
+
 
 def _tiny_tokenizer_dir(path: Path) -> str:
     """A byte-level tokenizer saved like a model repo, built here (no hub download)."""
@@ -91,10 +114,9 @@ def test_verl_reward_loop_worker_drives_compute_score(tmp_path: Path, manager: s
     pytest.importorskip("verl")
     import numpy as np
     import torch
+    import verl
     from omegaconf import OmegaConf
     from transformers import AutoTokenizer
-
-    import verl
     from verl import DataProto
     from verl.experimental.reward_loop.reward_loop import RewardLoopWorker
 
@@ -106,9 +128,16 @@ def test_verl_reward_loop_worker_drives_compute_score(tmp_path: Path, manager: s
         OmegaConf.update(config, "actor_rollout_ref.model.path", tokenizer_dir)
         OmegaConf.update(config, "trainer.experiment_name", "vaora-test")
         OmegaConf.update(config, "reward.reward_manager.name", manager)
-        OmegaConf.update(config, "reward.custom_reward_function",
-                         {"path": "pkg://vaora_client.verl", "name": "compute_score",
-                          "reward_kwargs": {"url": server.url}}, force_add=True)
+        OmegaConf.update(
+            config,
+            "reward.custom_reward_function",
+            {
+                "path": "pkg://vaora_client.verl",
+                "name": "compute_score",
+                "reward_kwargs": {"url": server.url},
+            },
+            force_add=True,
+        )
         worker = RewardLoopWorker(config)
         tokenizer = AutoTokenizer.from_pretrained(tokenizer_dir)
         ids = [tokenizer(t)["input_ids"] for t in texts]
@@ -120,13 +149,20 @@ def test_verl_reward_loop_worker_drives_compute_score(tmp_path: Path, manager: s
             tensors={"prompts": prompts, "responses": responses, "attention_mask": mask},
             non_tensors={
                 "data_source": np.array(["vaora/phyre"] * len(texts), dtype=object),
-                "reward_model": np.array([{"ground_truth": t, "style": "rule"} for t in task_ids], dtype=object),
+                "reward_model": np.array(
+                    [{"ground_truth": t, "style": "rule"} for t in task_ids], dtype=object
+                ),
                 "extra_info": np.array([{"task_id": t, "env": "phyre"} for t in task_ids], dtype=object),
-            })
+            },
+        )
         outputs = worker.loop.run_until_complete(worker.compute_score_batch(data))
         seen = [item["completion"] for item in server.attempts("/reward")[0].body["items"]]
     assert seen == texts  # verl's decode of the response tokens reached the service
     assert [o["reward_score"] for o in outputs] == pytest.approx(
-        [stub_breakdown(t, x)["score"] if t != "missing" else 0.0 for t, x in zip(task_ids, texts)])
+        [
+            stub_breakdown(t, x)["score"] if t != "missing" else 0.0
+            for t, x in zip(task_ids, texts, strict=True)
+        ]
+    )
     assert all(tuple(o["reward_extra_info"]) == RESULT_KEYS for o in outputs)
     assert outputs[1]["reward_extra_info"]["error"].startswith("ItemError")

@@ -121,7 +121,9 @@ class BaseClient:
         self._random = random.Random(seed)
 
     def _limits(self) -> httpx.Limits:
-        return httpx.Limits(max_connections=self.max_concurrency, max_keepalive_connections=self.max_concurrency)
+        return httpx.Limits(
+            max_connections=self.max_concurrency, max_keepalive_connections=self.max_concurrency
+        )
 
     # -- requests -------------------------------------------------------------------------------
 
@@ -139,18 +141,31 @@ class BaseClient:
         timeout = self.timeout if call.timeout is USE_CLIENT_DEFAULT else call.timeout
         httpx_timeout = (timeout or Timeout(None, None, None, None)).to_httpx(remaining)
         return http.build_request(
-            call.method, self._url(call.path), params=call.params, json=call.body,
-            headers={REQUEST_ID_HEADER: call.request_id}, timeout=httpx_timeout,
+            call.method,
+            self._url(call.path),
+            params=call.params,
+            json=call.body,
+            headers={REQUEST_ID_HEADER: call.request_id},
+            timeout=httpx_timeout,
         )
 
     def _context(self, call: Call, attempts: Attempts) -> RequestContext:
-        return RequestContext(method=call.method, url=str(self._url(call.path)), request_id=call.request_id,
-                              attempts=attempts.count, elapsed=attempts.elapsed())
+        return RequestContext(
+            method=call.method,
+            url=str(self._url(call.path)),
+            request_id=call.request_id,
+            attempts=attempts.count,
+            elapsed=attempts.elapsed(),
+        )
 
     # -- the retry policy -----------------------------------------------------------------------
 
     def _after(
-        self, call: Call, attempts: Attempts, *, response: httpx.Response | None = None,
+        self,
+        call: Call,
+        attempts: Attempts,
+        *,
+        response: httpx.Response | None = None,
         error: httpx.TransportError | None = None,
     ) -> float | None:
         """After an attempt: seconds to wait before the next one, or None when `response` is final.
@@ -205,13 +220,22 @@ class BaseClient:
         return Op((call,), finish)
 
     def _batch_op(
-        self, path: str, items: Sequence[Any], decode: Callable[[Mapping[str, Any]], T], timeout: TimeoutArg,
+        self,
+        path: str,
+        items: Sequence[Any],
+        decode: Callable[[Mapping[str, Any]], T],
+        timeout: TimeoutArg,
     ) -> Op[list[T | ItemError]]:
         batch_id = self.new_request_id()
         starts = range(0, len(items), self.max_batch_size)
         calls = tuple(
-            Call("POST", path, f"{batch_id}-{n}", timeout,
-                 body={"items": [item.to_json() for item in items[start:start + self.max_batch_size]]})
+            Call(
+                "POST",
+                path,
+                f"{batch_id}-{n}",
+                timeout,
+                body={"items": [item.to_json() for item in items[start : start + self.max_batch_size]]},
+            )
             for n, start in enumerate(starts)
         )
 
@@ -219,9 +243,16 @@ class BaseClient:
             out: list[T | ItemError] = []
             for call, start, answer in zip(calls, starts, answers, strict=True):
                 body = _decode.payload(self._ok(answer), answer.context)
-                out.extend(_decode.results(
-                    body, expected=len(call.body["items"]), decode=decode, first_index=start,
-                    request_id=call.request_id, context=answer.context))
+                out.extend(
+                    _decode.results(
+                        body,
+                        expected=len(call.body["items"]),
+                        decode=decode,
+                        first_index=start,
+                        request_id=call.request_id,
+                        context=answer.context,
+                    )
+                )
             return out
 
         return Op(calls, finish)
@@ -232,23 +263,36 @@ class BaseClient:
     # -- the operations, one per public method ----------------------------------------------------
 
     def _op_simulate(self, item: SimulateItem, timeout: TimeoutArg) -> Op[Outcome]:
-        return self._single_op(Call("POST", "/simulate", self.new_request_id(), timeout, body=item.to_json()),
-                               _decode.outcome)
+        return self._single_op(
+            Call("POST", "/simulate", self.new_request_id(), timeout, body=item.to_json()), _decode.outcome
+        )
 
-    def _op_simulate_batch(self, items: Sequence[SimulateItem], timeout: TimeoutArg) -> Op[list[Outcome | ItemError]]:
+    def _op_simulate_batch(
+        self, items: Sequence[SimulateItem], timeout: TimeoutArg
+    ) -> Op[list[Outcome | ItemError]]:
         return self._batch_op("/simulate", items, _decode.outcome, timeout)
 
     def _op_reward(self, item: RewardItem | OutcomeRewardItem, timeout: TimeoutArg) -> Op[RewardBreakdown]:
-        return self._single_op(Call("POST", "/reward", self.new_request_id(), timeout, body=item.to_json()),
-                               _decode.breakdown)
+        return self._single_op(
+            Call("POST", "/reward", self.new_request_id(), timeout, body=item.to_json()), _decode.breakdown
+        )
 
     def _op_reward_batch(
-        self, items: Sequence[RewardItem | OutcomeRewardItem], timeout: TimeoutArg,
+        self,
+        items: Sequence[RewardItem | OutcomeRewardItem],
+        timeout: TimeoutArg,
     ) -> Op[list[RewardBreakdown | ItemError]]:
         return self._batch_op("/reward", items, _decode.breakdown, timeout)
 
-    def _op_dqn(self, env: str, task_id: str, actions: Sequence[Sequence[float]], action_space: str | None,
-                top_k: int | None, timeout: TimeoutArg) -> Op[DQNResult]:
+    def _op_dqn(
+        self,
+        env: str,
+        task_id: str,
+        actions: Sequence[Sequence[float]],
+        action_space: str | None,
+        top_k: int | None,
+        timeout: TimeoutArg,
+    ) -> Op[DQNResult]:
         body = {"env": env, "task_id": task_id, "actions": [list(map(float, a)) for a in actions]}
         body.update({k: v for k, v in (("action_space", action_space), ("top_k", top_k)) if v is not None})
         return self._single_op(Call("POST", "/dqn", self.new_request_id(), timeout, body=body), _decode.dqn)
@@ -256,27 +300,38 @@ class BaseClient:
     def _op_tasks(self, env: str, split: str | None, timeout: TimeoutArg) -> Op[list[str]]:
         params = {"env": env, **({"split": split} if split else {})}
         call = Call("GET", "/tasks", self.new_request_id(), timeout, params=params)
-        return self._raw_op(call, lambda a: _decode.task_ids(_decode.payload(self._ok(a), a.context), a.context))
+        return self._raw_op(
+            call, lambda a: _decode.task_ids(_decode.payload(self._ok(a), a.context), a.context)
+        )
 
     def _op_task(self, env: str, task_id: str, timeout: TimeoutArg) -> Op[TaskInfo]:
         call = Call("GET", f"/tasks/{_quote(env)}/{_quote(task_id)}", self.new_request_id(), timeout)
         return self._single_op(call, lambda obj: _decode.task_info(obj, env=env, task_id=task_id))
 
     def _op_image(self, env: str, task_id: str, timeout: TimeoutArg) -> Op[bytes]:
-        call = Call("GET", f"/tasks/{_quote(env)}/{_quote(task_id)}/image.png", self.new_request_id(), timeout)
+        call = Call(
+            "GET", f"/tasks/{_quote(env)}/{_quote(task_id)}/image.png", self.new_request_id(), timeout
+        )
         return self._raw_op(call, lambda a: self._ok(a).content)
 
     def _op_prompt(self, env: str, task_id: str, timeout: TimeoutArg) -> Op[Prompt]:
         call = Call("GET", f"/tasks/{_quote(env)}/{_quote(task_id)}/prompt", self.new_request_id(), timeout)
-        return self._raw_op(call, lambda a: _decode.prompt(self._ok(a), env=env, task_id=task_id,
-                                                           context=a.context))
+        return self._raw_op(
+            call, lambda a: _decode.prompt(self._ok(a), env=env, task_id=task_id, context=a.context)
+        )
 
-    def _op_get_reward(self, query: Sequence[str], prompts: Sequence[str] | None,
-                       labels: Sequence[Any] | None, timeout: TimeoutArg) -> Op[RemoteRewards]:
+    def _op_get_reward(
+        self,
+        query: Sequence[str],
+        prompts: Sequence[str] | None,
+        labels: Sequence[Any] | None,
+        timeout: TimeoutArg,
+    ) -> Op[RemoteRewards]:
         body = {"query": list(query), "prompts": list(prompts or []), "labels": list(labels or [])}
         call = Call("POST", "/get_reward", self.new_request_id(), timeout, body=body)
-        return self._raw_op(call, lambda a: _decode.remote_rewards(_decode.payload(self._ok(a), a.context),
-                                                                   a.context))
+        return self._raw_op(
+            call, lambda a: _decode.remote_rewards(_decode.payload(self._ok(a), a.context), a.context)
+        )
 
     def _op_probe(self, path: str, timeout: TimeoutArg) -> Op[Readiness]:
         call = Call("GET", path, self.new_request_id(), timeout, retry=NO_RETRY)

@@ -23,7 +23,9 @@ class RewardCoalescer:
         linger_s: Seconds to wait for more items.
     """
 
-    def __init__(self, client: AsyncClient, *, max_batch_size: int, linger_s: float = DEFAULT_LINGER_S) -> None:
+    def __init__(
+        self, client: AsyncClient, *, max_batch_size: int, linger_s: float = DEFAULT_LINGER_S
+    ) -> None:
         self.client = client
         self.max_batch_size = max_batch_size
         self.linger_s = linger_s
@@ -52,7 +54,9 @@ class RewardCoalescer:
             self._sending.add(task)
             task.add_done_callback(self._sending.discard)
 
-    async def _send(self, batch: list[tuple[RewardItem, asyncio.Future[RewardBreakdown | ItemError]]]) -> None:
+    async def _send(
+        self, batch: list[tuple[RewardItem, asyncio.Future[RewardBreakdown | ItemError]]]
+    ) -> None:
         try:
             results = await self.client.reward_batch([item for item, _ in batch])
         except BaseException as exc:  # every waiter must hear about it, or it hangs

@@ -11,7 +11,9 @@ import httpx
 DEFAULT_URL = "http://127.0.0.1:8000"  # `vaora serve` binds here by default (issue 4, "vaora serve")
 URL_ENV_VAR = "VAORA_URL"  # read by the adapters and the CLI when no URL is passed
 DEFAULT_MAX_CONCURRENCY = 32  # requests in flight per client; also the connection pool size
-DEFAULT_MAX_BATCH_SIZE = 256  # items per HTTP request; larger batches are split (server caps batch size, issue 4)
+DEFAULT_MAX_BATCH_SIZE = (
+    256  # items per HTTP request; larger batches are split (server caps batch size, issue 4)
+)
 RETRY_STATUSES_EXCLUDED = frozenset({501, 505})  # 5xx that never get better by asking again (RFC 9110 15.6)
 REQUEST_ID_HEADER = "X-Request-ID"  # accepted and echoed by the service (issue 4, "Also")
 
@@ -91,7 +93,9 @@ class RetryPolicy:
 
     def retries_status(self, status_code: int) -> bool:
         """True for the statuses worth another attempt."""
-        return status_code == 429 or (500 <= status_code <= 599 and status_code not in RETRY_STATUSES_EXCLUDED)
+        return status_code == 429 or (
+            500 <= status_code <= 599 and status_code not in RETRY_STATUSES_EXCLUDED
+        )
 
     def backoff_cap(self, attempt: int) -> float:
         """Upper bound of the jittered wait after attempt number `attempt` (1-based)."""

@@ -20,7 +20,16 @@ from .errors import (
     RequestContext,
     ServerError,
 )
-from .models import DQNResult, Outcome, Prompt, RankedAction, Readiness, RemoteRewards, RewardBreakdown, TaskInfo
+from .models import (
+    DQNResult,
+    Outcome,
+    Prompt,
+    RankedAction,
+    Readiness,
+    RemoteRewards,
+    RewardBreakdown,
+    TaskInfo,
+)
 
 T = TypeVar("T")
 BODY_EXCERPT_CHARS = 2000  # kept on HTTPStatusError.body; bounded so a 50 MB error page is not kept
@@ -28,7 +37,11 @@ LIST_KEYS = ("results", "items", "outputs")  # batch envelopes, first match wins
 ID_LIST_KEYS = ("task_ids", "tasks", "ids", "results", "items")  # /tasks envelopes
 BREAKDOWN_KEYS = ("breakdown", "reward", "result")  # a breakdown nested under one of these is unwrapped
 STATUS_ERRORS: dict[int, type[HTTPStatusError]] = {
-    400: BadRequestError, 404: NotFoundError, 413: PayloadTooLargeError, 422: BadRequestError, 429: RateLimitedError,
+    400: BadRequestError,
+    404: NotFoundError,
+    413: PayloadTooLargeError,
+    422: BadRequestError,
+    429: RateLimitedError,
 }
 
 
@@ -50,8 +63,11 @@ def _error_fields(body: Any) -> tuple[str | None, str | None, str | None]:
         return None, None, None
     error = body.get("error")
     if isinstance(error, Mapping):
-        return _str(error.get("code") or error.get("type")), _str(error.get("message") or error.get("msg")), \
-            _field(error.get("field") or error.get("loc"))
+        return (
+            _str(error.get("code") or error.get("type")),
+            _str(error.get("message") or error.get("msg")),
+            _field(error.get("field") or error.get("loc")),
+        )
     if isinstance(error, str):
         return _str(body.get("code")), error, _field(body.get("field"))
     detail = body.get("detail")
@@ -107,8 +123,9 @@ def item_error(obj: Any, *, index: int, item_id: str, context: RequestContext) -
     if not isinstance(obj, Mapping) or obj.get("error") in (None, "", {}):
         return None
     code, message, field = _error_fields(obj)
-    return ItemError(message or "item failed", index=index, code=code, field=field, item_id=item_id,
-                     context=context)
+    return ItemError(
+        message or "item failed", index=index, code=code, field=field, item_id=item_id, context=context
+    )
 
 
 def results(
@@ -136,8 +153,9 @@ def results(
     return out
 
 
-def single(body: Any, *, decode: Callable[[Mapping[str, Any]], T], request_id: str,
-           context: RequestContext) -> T:
+def single(
+    body: Any, *, decode: Callable[[Mapping[str, Any]], T], request_id: str, context: RequestContext
+) -> T:
     """Decode a single-item answer (the object, or a one-element batch envelope); raise its ItemError."""
     obj = body
     if isinstance(body, Mapping):
@@ -185,11 +203,18 @@ def breakdown(obj: Mapping[str, Any]) -> RewardBreakdown:
     score = _num(obj["score"]) if obj.get("score") is not None else gated + grounding
     version = obj.get("reward_version")
     return RewardBreakdown(
-        gated=gated, grounding=grounding, placement=_num(obj.get("placement")),
-        collision=_num(obj.get("collision")), p_success=_num(obj.get("p_success")),
-        success=_flag(obj.get("success")), format_ok=_flag(obj.get("format_ok")), score=score,
-        action=obj.get("action"), details=obj.get("details"),
-        reward_version=None if version is None else str(version), raw=dict(obj),
+        gated=gated,
+        grounding=grounding,
+        placement=_num(obj.get("placement")),
+        collision=_num(obj.get("collision")),
+        p_success=_num(obj.get("p_success")),
+        success=_flag(obj.get("success")),
+        format_ok=_flag(obj.get("format_ok")),
+        score=score,
+        action=obj.get("action"),
+        details=obj.get("details"),
+        reward_version=None if version is None else str(version),
+        raw=dict(obj),
     )
 
 
@@ -199,13 +224,18 @@ def outcome(obj: Mapping[str, Any]) -> Outcome:
         obj = obj["outcome"]
     status = obj.get("status", obj.get("action_status"))
     reason = obj.get("invalid_reason")
-    return Outcome(status=None if status is None else str(status),
-                   invalid_reason=None if reason is None else str(reason), raw=dict(obj))
+    return Outcome(
+        status=None if status is None else str(status),
+        invalid_reason=None if reason is None else str(reason),
+        raw=dict(obj),
+    )
 
 
 def dqn(obj: Mapping[str, Any]) -> DQNResult:
     """A `/dqn` answer: `p_success` (or `p`, `probabilities`) list and an optional `top_k` list."""
-    probs = next((obj[key] for key in ("p_success", "p", "probabilities") if isinstance(obj.get(key), list)), None)
+    probs = next(
+        (obj[key] for key in ("p_success", "p", "probabilities") if isinstance(obj.get(key), list)), None
+    )
     if probs is None:
         raise ValueError("no p_success list")
     ranked = []
@@ -218,7 +248,7 @@ def dqn(obj: Mapping[str, Any]) -> DQNResult:
 
 
 def task_ids(body: Any, context: RequestContext) -> list[str]:
-    """Task ids from a bare list, or a list under one of ID_LIST_KEYS (strings or objects with `task_id`/`id`)."""
+    """Task ids from a bare list or one under ID_LIST_KEYS (strings, or objects with `task_id`/`id`)."""
     items = body
     if isinstance(body, Mapping):
         items = next((body[key] for key in ID_LIST_KEYS if isinstance(body.get(key), list)), None)
@@ -237,8 +267,12 @@ def task_ids(body: Any, context: RequestContext) -> list[str]:
 def task_info(obj: Mapping[str, Any], *, env: str, task_id: str) -> TaskInfo:
     """A task description; the whole object is kept in `raw`."""
     description = obj.get("description")
-    return TaskInfo(env=str(obj.get("env", env)), task_id=str(obj.get("task_id", task_id)),
-                    description=None if description is None else str(description), raw=dict(obj))
+    return TaskInfo(
+        env=str(obj.get("env", env)),
+        task_id=str(obj.get("task_id", task_id)),
+        description=None if description is None else str(description),
+        raw=dict(obj),
+    )
 
 
 def prompt(response: httpx.Response, *, env: str, task_id: str, context: RequestContext) -> Prompt:
@@ -253,18 +287,22 @@ def prompt(response: httpx.Response, *, env: str, task_id: str, context: Request
     text = next((body[key] for key in ("prompt", "text", "content") if isinstance(body.get(key), str)), None)
     if text is None:
         raise DecodingError(f"prompt answer has no prompt text: {json.dumps(body)[:200]}", context=context)
-    image = next((body[key] for key in ("image_url", "image", "image_path") if isinstance(body.get(key), str)), None)
+    image = next(
+        (body[key] for key in ("image_url", "image", "image_path") if isinstance(body.get(key), str)), None
+    )
     return Prompt(env=env, task_id=task_id, text=text, image_url=image)
 
 
 def remote_rewards(body: Any, context: RequestContext) -> RemoteRewards:
-    """OpenRLHF's `{"rewards": [...], "scores": [...], "extra_logs": {...}}`; `scores` defaults to `rewards`."""
+    """OpenRLHF's `{"rewards", "scores", "extra_logs"}`; `scores` defaults to `rewards`."""
     if not isinstance(body, Mapping) or not isinstance(body.get("rewards"), list):
         raise DecodingError(f"no rewards list in {str(body)[:200]}", context=context)
     rewards = tuple(_num(r) for r in body["rewards"])
     scores = tuple(_num(s) for s in body["scores"]) if isinstance(body.get("scores"), list) else rewards
     extra = body.get("extra_logs")
-    return RemoteRewards(rewards=rewards, scores=scores, extra_logs=dict(extra) if isinstance(extra, Mapping) else {})
+    return RemoteRewards(
+        rewards=rewards, scores=scores, extra_logs=dict(extra) if isinstance(extra, Mapping) else {}
+    )
 
 
 def readiness(answer: Any) -> Readiness:
@@ -274,5 +312,8 @@ def readiness(answer: Any) -> Readiness:
         body = response.json()
     except ValueError:
         body = {"text": response.text[:BODY_EXCERPT_CHARS]}
-    return Readiness(ok=response.is_success, status_code=response.status_code,
-                     detail=body if isinstance(body, Mapping) else {"body": body})
+    return Readiness(
+        ok=response.is_success,
+        status_code=response.status_code,
+        detail=body if isinstance(body, Mapping) else {"body": body},
+    )

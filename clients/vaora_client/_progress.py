@@ -20,8 +20,15 @@ class Progress:
         stream: Where the plain bar goes.
     """
 
-    def __init__(self, total: int | None, *, initial: int = 0, label: str = "items", enabled: bool = True,
-                 stream: TextIO = sys.stderr) -> None:
+    def __init__(
+        self,
+        total: int | None,
+        *,
+        initial: int = 0,
+        label: str = "items",
+        enabled: bool = True,
+        stream: TextIO = sys.stderr,
+    ) -> None:
         self.total, self.done, self.label, self.enabled, self.stream = total, initial, label, enabled, stream
         self._initial = initial
         self._started = time.monotonic()
@@ -33,7 +40,9 @@ class Progress:
             except ImportError:
                 pass
             else:
-                self._bar = tqdm(total=total, initial=initial, unit=f" {label}", file=stream, dynamic_ncols=True)
+                self._bar = tqdm(
+                    total=total, initial=initial, unit=f" {label}", file=stream, dynamic_ncols=True
+                )
 
     def update(self, n: int) -> None:
         """Count `n` more items."""

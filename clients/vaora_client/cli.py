@@ -32,8 +32,12 @@ def _parser() -> argparse.ArgumentParser:
     score.add_argument("--concurrency", type=int, default=8, help="batch requests in flight (default 8)")
     score.add_argument("--batch-size", type=int, default=64, help="lines per request (default 64)")
     score.add_argument("--expert", choices=["dqn", "mc", "sim", "none"], help="expert for lines without one")
-    score.add_argument("--max-attempts", type=int, default=DEFAULT_RETRY.max_attempts,
-                       help=f"attempts per request before stopping (default {DEFAULT_RETRY.max_attempts})")
+    score.add_argument(
+        "--max-attempts",
+        type=int,
+        default=DEFAULT_RETRY.max_attempts,
+        help=f"attempts per request before stopping (default {DEFAULT_RETRY.max_attempts})",
+    )
     score.add_argument("--no-progress", action="store_true")
 
     data = sub.add_parser("dataset", help="build training prompts: parquet for verl, a HF dataset for TRL")
@@ -45,9 +49,13 @@ def _parser() -> argparse.ArgumentParser:
     data.add_argument("--limit", type=int, help="first N tasks only")
 
     passk = sub.add_parser("passk", help="Pass@k of sampled attempts per task")
-    passk.add_argument("--input", required=True, type=Path, help="JSONL: task_id, env?, tool?, attempt?, success")
+    passk.add_argument(
+        "--input", required=True, type=Path, help="JSONL: task_id, env?, tool?, attempt?, success"
+    )
     passk.add_argument("--k", default=",".join(map(str, DEFAULT_KS)), help="comma list (default 1,3,5)")
-    passk.add_argument("--url", help="score lines that carry a completion but no success through this service")
+    passk.add_argument(
+        "--url", help="score lines that carry a completion but no success through this service"
+    )
     passk.add_argument("--json", action="store_true", help="print JSON instead of a table")
     return parser
 
@@ -62,8 +70,10 @@ def _passk(args: argparse.Namespace) -> int:
     unscored = [i for i, r in enumerate(records) if success_of(r) is None and "completion" in r]
     if unscored:
         if not args.url:
-            print(f"{len(unscored)} lines have a completion but no success: pass --url to score them",
-                  file=sys.stderr)
+            print(
+                f"{len(unscored)} lines have a completion but no success: pass --url to score them",
+                file=sys.stderr,
+            )
             return 2
         with Client(url_from_env(args.url)) as client:
             results = client.reward_batch([item_from_record(records[i], None) for i in unscored])
@@ -74,8 +84,20 @@ def _passk(args: argparse.Namespace) -> int:
     ks = tuple(int(k) for k in args.k.split(","))
     results = pass_at_k(records, ks)
     if args.json:
-        print(json.dumps([{"env": r.env, "tasks": r.tasks, "samples": r.samples, "min_attempts": r.min_attempts,
-                           "pass_at": {str(k): v for k, v in r.pass_at.items()}} for r in results]))
+        print(
+            json.dumps(
+                [
+                    {
+                        "env": r.env,
+                        "tasks": r.tasks,
+                        "samples": r.samples,
+                        "min_attempts": r.min_attempts,
+                        "pass_at": {str(k): v for k, v in r.pass_at.items()},
+                    }
+                    for r in results
+                ]
+            )
+        )
     else:
         print(table(results))
     return 0
@@ -94,10 +116,16 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = _parser().parse_args(argv)
     try:
         if args.command == "score":
-            job = ScoreJob(input=args.input, output=args.output, url=url_from_env(args.url),
-                           concurrency=args.concurrency, batch_size=args.batch_size, expert=args.expert,
-                           progress=not args.no_progress,
-                           retry=replace(DEFAULT_RETRY, max_attempts=args.max_attempts))
+            job = ScoreJob(
+                input=args.input,
+                output=args.output,
+                url=url_from_env(args.url),
+                concurrency=args.concurrency,
+                batch_size=args.batch_size,
+                expert=args.expert,
+                progress=not args.no_progress,
+                retry=replace(DEFAULT_RETRY, max_attempts=args.max_attempts),
+            )
             summary = asyncio.run(score_file(job))
             print(summary.table())
             return EXIT_STOPPED if summary.stopped else 0

@@ -39,8 +39,9 @@ class Client(BaseClient):
     requests (threads), at most `max_concurrency` at a time across all threads.
     """
 
-    def __init__(self, url: str | None = None, *, transport: httpx.BaseTransport | None = None,
-                 **kwargs: Any) -> None:
+    def __init__(
+        self, url: str | None = None, *, transport: httpx.BaseTransport | None = None, **kwargs: Any
+    ) -> None:
         super().__init__(url, **kwargs)
         self._http = httpx.Client(limits=self._limits(), headers=self.headers, transport=transport)
         self._gate = threading.BoundedSemaphore(self.max_concurrency)
@@ -78,32 +79,64 @@ class Client(BaseClient):
         with ThreadPoolExecutor(max_workers=min(len(op.calls), self.max_concurrency)) as pool:
             return op.finish(list(pool.map(self._send, op.calls)))
 
-    def simulate(self, env: str, task_id: str, action: Sequence[float] | Mapping[str, Any], *,
-                 action_space: str | None = None, timeout: TimeoutArg = D) -> Outcome:
+    def simulate(
+        self,
+        env: str,
+        task_id: str,
+        action: Sequence[float] | Mapping[str, Any],
+        *,
+        action_space: str | None = None,
+        timeout: TimeoutArg = D,
+    ) -> Outcome:
         """Run one action on one task; the outcome (raises ItemError if the service rejects the item)."""
         return self._run(self._op_simulate(SimulateItem(env, task_id, action, action_space), timeout))
 
-    def simulate_batch(self, items: Sequence[SimulateItem], *, timeout: TimeoutArg = D) -> list[Outcome | ItemError]:
+    def simulate_batch(
+        self, items: Sequence[SimulateItem], *, timeout: TimeoutArg = D
+    ) -> list[Outcome | ItemError]:
         """Run many; one Outcome or ItemError per item, in input order."""
         return self._run(self._op_simulate_batch(items, timeout))
 
-    def reward(self, env: str, task_id: str, completion: str, *, expert: str | None = None,
-               config: Mapping[str, Any] | None = None, timeout: TimeoutArg = D) -> RewardBreakdown:
+    def reward(
+        self,
+        env: str,
+        task_id: str,
+        completion: str,
+        *,
+        expert: str | None = None,
+        config: Mapping[str, Any] | None = None,
+        timeout: TimeoutArg = D,
+    ) -> RewardBreakdown:
         """Score one completion on one task (the service parses, simulates, asks the expert, scores)."""
         return self._run(self._op_reward(RewardItem(env, task_id, completion, expert, config), timeout))
 
-    def reward_outcome(self, outcome: Mapping[str, Any], completion: str, *,
-                       config: Mapping[str, Any] | None = None, timeout: TimeoutArg = D) -> RewardBreakdown:
+    def reward_outcome(
+        self,
+        outcome: Mapping[str, Any],
+        completion: str,
+        *,
+        config: Mapping[str, Any] | None = None,
+        timeout: TimeoutArg = D,
+    ) -> RewardBreakdown:
         """Score one completion against the caller's own outcome, with no simulation."""
         return self._run(self._op_reward(OutcomeRewardItem(outcome, completion, config), timeout))
 
-    def reward_batch(self, items: Sequence[RewardItem | OutcomeRewardItem], *,
-                     timeout: TimeoutArg = D) -> list[RewardBreakdown | ItemError]:
+    def reward_batch(
+        self, items: Sequence[RewardItem | OutcomeRewardItem], *, timeout: TimeoutArg = D
+    ) -> list[RewardBreakdown | ItemError]:
         """Score many; one RewardBreakdown or ItemError per item, in input order."""
         return self._run(self._op_reward_batch(items, timeout))
 
-    def dqn(self, env: str, task_id: str, actions: Sequence[Sequence[float]], *, action_space: str | None = None,
-            top_k: int | None = None, timeout: TimeoutArg = D) -> DQNResult:
+    def dqn(
+        self,
+        env: str,
+        task_id: str,
+        actions: Sequence[Sequence[float]],
+        *,
+        action_space: str | None = None,
+        top_k: int | None = None,
+        timeout: TimeoutArg = D,
+    ) -> DQNResult:
         """The expert's success probability per action, and the best `top_k` when asked."""
         return self._run(self._op_dqn(env, task_id, actions, action_space, top_k, timeout))
 
@@ -123,8 +156,14 @@ class Client(BaseClient):
         """The appendix prompt for the task."""
         return self._run(self._op_prompt(env, task_id, timeout))
 
-    def get_reward(self, query: Sequence[str], *, prompts: Sequence[str] | None = None,
-                   labels: Sequence[Any] | None = None, timeout: TimeoutArg = D) -> RemoteRewards:
+    def get_reward(
+        self,
+        query: Sequence[str],
+        *,
+        prompts: Sequence[str] | None = None,
+        labels: Sequence[Any] | None = None,
+        timeout: TimeoutArg = D,
+    ) -> RemoteRewards:
         """OpenRLHF's remote reward-model call (`/get_reward`), task ids in `labels`."""
         return self._run(self._op_get_reward(query, prompts, labels, timeout))
 
@@ -143,8 +182,9 @@ class AsyncClient(BaseClient):
     The concurrency cap is an `asyncio.Semaphore` of `max_concurrency`; bind one client to one event loop.
     """
 
-    def __init__(self, url: str | None = None, *, transport: httpx.AsyncBaseTransport | None = None,
-                 **kwargs: Any) -> None:
+    def __init__(
+        self, url: str | None = None, *, transport: httpx.AsyncBaseTransport | None = None, **kwargs: Any
+    ) -> None:
         super().__init__(url, **kwargs)
         self._http = httpx.AsyncClient(limits=self._limits(), headers=self.headers, transport=transport)
         self._gate: asyncio.Semaphore | None = None
@@ -181,37 +221,74 @@ class AsyncClient(BaseClient):
     async def _run(self, op: Op[T]) -> T:
         if len(op.calls) == 1:
             return op.finish([await self._send(op.calls[0])])
-        async with asyncio.TaskGroup() as group:
-            tasks = [group.create_task(self._send(call)) for call in op.calls]
-        return op.finish([task.result() for task in tasks])
+        tasks = [asyncio.ensure_future(self._send(call)) for call in op.calls]
+        try:
+            answers = await asyncio.gather(*tasks)
+        except BaseException:  # the first failure wins; the other parts are cancelled, not left running
+            for task in tasks:
+                task.cancel()
+            await asyncio.gather(*tasks, return_exceptions=True)
+            raise
+        return op.finish(list(answers))
 
-    async def simulate(self, env: str, task_id: str, action: Sequence[float] | Mapping[str, Any], *,
-                       action_space: str | None = None, timeout: TimeoutArg = D) -> Outcome:
+    async def simulate(
+        self,
+        env: str,
+        task_id: str,
+        action: Sequence[float] | Mapping[str, Any],
+        *,
+        action_space: str | None = None,
+        timeout: TimeoutArg = D,
+    ) -> Outcome:
         """See `Client.simulate`."""
         return await self._run(self._op_simulate(SimulateItem(env, task_id, action, action_space), timeout))
 
-    async def simulate_batch(self, items: Sequence[SimulateItem], *,
-                             timeout: TimeoutArg = D) -> list[Outcome | ItemError]:
+    async def simulate_batch(
+        self, items: Sequence[SimulateItem], *, timeout: TimeoutArg = D
+    ) -> list[Outcome | ItemError]:
         """See `Client.simulate_batch`."""
         return await self._run(self._op_simulate_batch(items, timeout))
 
-    async def reward(self, env: str, task_id: str, completion: str, *, expert: str | None = None,
-                     config: Mapping[str, Any] | None = None, timeout: TimeoutArg = D) -> RewardBreakdown:
+    async def reward(
+        self,
+        env: str,
+        task_id: str,
+        completion: str,
+        *,
+        expert: str | None = None,
+        config: Mapping[str, Any] | None = None,
+        timeout: TimeoutArg = D,
+    ) -> RewardBreakdown:
         """See `Client.reward`."""
         return await self._run(self._op_reward(RewardItem(env, task_id, completion, expert, config), timeout))
 
-    async def reward_outcome(self, outcome: Mapping[str, Any], completion: str, *,
-                             config: Mapping[str, Any] | None = None, timeout: TimeoutArg = D) -> RewardBreakdown:
+    async def reward_outcome(
+        self,
+        outcome: Mapping[str, Any],
+        completion: str,
+        *,
+        config: Mapping[str, Any] | None = None,
+        timeout: TimeoutArg = D,
+    ) -> RewardBreakdown:
         """See `Client.reward_outcome`."""
         return await self._run(self._op_reward(OutcomeRewardItem(outcome, completion, config), timeout))
 
-    async def reward_batch(self, items: Sequence[RewardItem | OutcomeRewardItem], *,
-                           timeout: TimeoutArg = D) -> list[RewardBreakdown | ItemError]:
+    async def reward_batch(
+        self, items: Sequence[RewardItem | OutcomeRewardItem], *, timeout: TimeoutArg = D
+    ) -> list[RewardBreakdown | ItemError]:
         """See `Client.reward_batch`."""
         return await self._run(self._op_reward_batch(items, timeout))
 
-    async def dqn(self, env: str, task_id: str, actions: Sequence[Sequence[float]], *,
-                  action_space: str | None = None, top_k: int | None = None, timeout: TimeoutArg = D) -> DQNResult:
+    async def dqn(
+        self,
+        env: str,
+        task_id: str,
+        actions: Sequence[Sequence[float]],
+        *,
+        action_space: str | None = None,
+        top_k: int | None = None,
+        timeout: TimeoutArg = D,
+    ) -> DQNResult:
         """See `Client.dqn`."""
         return await self._run(self._op_dqn(env, task_id, actions, action_space, top_k, timeout))
 
@@ -231,8 +308,14 @@ class AsyncClient(BaseClient):
         """See `Client.prompt`."""
         return await self._run(self._op_prompt(env, task_id, timeout))
 
-    async def get_reward(self, query: Sequence[str], *, prompts: Sequence[str] | None = None,
-                         labels: Sequence[Any] | None = None, timeout: TimeoutArg = D) -> RemoteRewards:
+    async def get_reward(
+        self,
+        query: Sequence[str],
+        *,
+        prompts: Sequence[str] | None = None,
+        labels: Sequence[Any] | None = None,
+        timeout: TimeoutArg = D,
+    ) -> RemoteRewards:
         """See `Client.get_reward`."""
         return await self._run(self._op_get_reward(query, prompts, labels, timeout))
 

@@ -57,23 +57,37 @@ def _text_without_token(prompt: str) -> str:
 
 
 def verl_rows(rows: Sequence[Row]) -> list[dict[str, Any]]:
-    """verl's RL parquet schema: one `<image>` in the user turn, `images`, task id in `extra_info` and `ground_truth`."""
-    return [{
-        "data_source": f"{DATA_SOURCE_PREFIX}{row.env}",
-        "prompt": [{"role": "user", "content": f"{IMAGE_TOKEN}\n{_text_without_token(row.prompt)}"}],
-        "images": [{"bytes": row.image_png}],
-        "ability": ABILITY,
-        "reward_model": {"style": "rule", "ground_truth": row.task_id},
-        "extra_info": {"task_id": row.task_id, "env": row.env, "split": row.split or "", "index": row.index},
-    } for row in rows]
+    """verl's RL parquet rows: one `<image>` in the user turn, `images`, the task id in `extra_info`."""
+    return [
+        {
+            "data_source": f"{DATA_SOURCE_PREFIX}{row.env}",
+            "prompt": [{"role": "user", "content": f"{IMAGE_TOKEN}\n{_text_without_token(row.prompt)}"}],
+            "images": [{"bytes": row.image_png}],
+            "ability": ABILITY,
+            "reward_model": {"style": "rule", "ground_truth": row.task_id},
+            "extra_info": {
+                "task_id": row.task_id,
+                "env": row.env,
+                "split": row.split or "",
+                "index": row.index,
+            },
+        }
+        for row in rows
+    ]
 
 
 def trl_rows(rows: Sequence[Row]) -> dict[str, list[Any]]:
-    """TRL's conversational VLM form: image part + text part, an `image` column, and `task_id`/`env` columns."""
+    """TRL's conversational VLM columns: image + text parts, `image`, `task_id` and `env`."""
     return {
-        "prompt": [[{"role": "user", "content": [{"type": "image"},
-                                                 {"type": "text", "text": _text_without_token(r.prompt)}]}]
-                   for r in rows],
+        "prompt": [
+            [
+                {
+                    "role": "user",
+                    "content": [{"type": "image"}, {"type": "text", "text": _text_without_token(r.prompt)}],
+                }
+            ]
+            for r in rows
+        ],
         "image": [{"bytes": r.image_png, "path": None} for r in rows],
         "task_id": [r.task_id for r in rows],
         "env": [r.env for r in rows],
@@ -94,23 +108,37 @@ def _write_trl(rows: Sequence[Row], path: Path) -> None:
     try:
         import datasets
     except ImportError as exc:
-        raise MissingExtraError("the TRL dataset needs `datasets`: pip install 'vaora-client[datasets]'") from exc
+        raise MissingExtraError(
+            "the TRL dataset needs `datasets`: pip install 'vaora-client[datasets]'"
+        ) from exc
     columns = trl_rows(rows)
-    features = datasets.Features({
-        "prompt": [{"role": datasets.Value("string"),
-                    "content": [{"type": datasets.Value("string"), "text": datasets.Value("string")}]}],
-        "image": datasets.Image(),
-        "task_id": datasets.Value("string"),
-        "env": datasets.Value("string"),
-    })
+    features = datasets.Features(
+        {
+            "prompt": [
+                {
+                    "role": datasets.Value("string"),
+                    "content": [{"type": datasets.Value("string"), "text": datasets.Value("string")}],
+                }
+            ],
+            "image": datasets.Image(),
+            "task_id": datasets.Value("string"),
+            "env": datasets.Value("string"),
+        }
+    )
     for turn in columns["prompt"]:  # Arrow structs need every key on every part
         for part in turn[0]["content"]:
             part.setdefault("text", None)
     datasets.Dataset.from_dict(columns, features=features).save_to_disk(str(path))
 
 
-async def build_dataset(client: AsyncClient, env: str, split: str | None, out: Path,
-                        formats: Sequence[str] = FORMATS, limit: int | None = None) -> DatasetSummary:
+async def build_dataset(
+    client: AsyncClient,
+    env: str,
+    split: str | None,
+    out: Path,
+    formats: Sequence[str] = FORMATS,
+    limit: int | None = None,
+) -> DatasetSummary:
     """Write `out/verl/<split>.parquet` and/or `out/trl/<split>/` (a `datasets.load_from_disk` folder).
 
     Raises:
@@ -130,7 +158,13 @@ async def build_dataset(client: AsyncClient, env: str, split: str | None, out: P
         _write_trl(rows, out / "trl" / name)
         paths.append(str(out / "trl" / name))
     out.mkdir(parents=True, exist_ok=True)
-    manifest = {"env": env, "split": split, "rows": len(rows), "task_ids": [r.task_id for r in rows],
-                "url": str(client.base_url), "paths": paths}
+    manifest = {
+        "env": env,
+        "split": split,
+        "rows": len(rows),
+        "task_ids": [r.task_id for r in rows],
+        "url": str(client.base_url),
+        "paths": paths,
+    }
     (out / f"manifest-{env}-{name}.json").write_text(json.dumps(manifest, indent=1))
     return DatasetSummary(rows=len(rows), paths=tuple(paths))

@@ -11,7 +11,7 @@ VaoraError                   every error the client raises; `.context` says whic
 │   ├── PayloadTooLargeError 413: body, batch or completion over a server limit (named in the message)
 │   ├── RateLimitedError     429 on every attempt (`.retry_after`)
 │   └── ServerError          5xx on every attempt
-├── ItemError                one item of a batch failed (`.index`, `.code`, `.field`); returned, not raised, by batches
+├── ItemError                one item of a batch failed (`.index`, `.code`, `.field`); batches return it
 ├── DecodingError            the answer is not in a shape this client knows
 └── MissingExtraError        an optional dependency is not installed (names the extra)
 ```
@@ -192,8 +192,13 @@ class ItemError(VaoraError):
 
     def to_dict(self) -> dict[str, object]:
         """The JSON form written by the CLI: code, message, field, index, item_id."""
-        return {"code": self.code, "message": self.message, "field": self.field, "index": self.index,
-                "item_id": self.item_id}
+        return {
+            "code": self.code,
+            "message": self.message,
+            "field": self.field,
+            "index": self.index,
+            "item_id": self.item_id,
+        }
 
 
 class DecodingError(VaoraError):

@@ -48,8 +48,9 @@ class SimulateItem:
     def to_json(self) -> dict[str, Any]:
         """The request body of this item."""
         action = dict(self.action) if isinstance(self.action, Mapping) else list(self.action)
-        return _drop_none({"env": self.env, "task_id": self.task_id, "action": action,
-                           "action_space": self.action_space})
+        return _drop_none(
+            {"env": self.env, "task_id": self.task_id, "action": action, "action_space": self.action_space}
+        )
 
 
 @dataclass(frozen=True, slots=True)
@@ -72,8 +73,15 @@ class RewardItem:
 
     def to_json(self) -> dict[str, Any]:
         """The request body of this item."""
-        return _drop_none({"env": self.env, "task_id": self.task_id, "completion": self.completion,
-                           "expert": self.expert, "config": None if self.config is None else dict(self.config)})
+        return _drop_none(
+            {
+                "env": self.env,
+                "task_id": self.task_id,
+                "completion": self.completion,
+                "expert": self.expert,
+                "config": None if self.config is None else dict(self.config),
+            }
+        )
 
 
 @dataclass(frozen=True, slots=True)
@@ -92,8 +100,13 @@ class OutcomeRewardItem:
 
     def to_json(self) -> dict[str, Any]:
         """The request body of this item."""
-        return _drop_none({"outcome": dict(self.outcome), "completion": self.completion,
-                           "config": None if self.config is None else dict(self.config)})
+        return _drop_none(
+            {
+                "outcome": dict(self.outcome),
+                "completion": self.completion,
+                "config": None if self.config is None else dict(self.config),
+            }
+        )
 
 
 @dataclass(frozen=True, slots=True)
@@ -125,9 +138,11 @@ class RewardBreakdown:
 
     def to_dict(self) -> dict[str, Any]:
         """The JSON form, as the service sent it."""
-        return dict(self.raw) if self.raw else {
-            name: getattr(self, name) for name in (*COMPONENTS, "action", "details", "reward_version")
-        }
+        return (
+            dict(self.raw)
+            if self.raw
+            else {name: getattr(self, name) for name in (*COMPONENTS, "action", "details", "reward_version")}
+        )
 
 
 @dataclass(frozen=True, slots=True)

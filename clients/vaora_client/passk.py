@@ -1,4 +1,4 @@
-"""Pass@k from k sampled attempts per task, as in the paper's tables (Virtual Tools: fewest attempts over tools)."""
+"""Pass@k from k sampled attempts per task, as in the paper (Virtual Tools: fewest attempts over tools)."""
 
 from __future__ import annotations
 
@@ -36,7 +36,7 @@ class PassAtK:
 
 
 def success_of(record: Mapping[str, Any]) -> bool | None:
-    """A record's success: `success` / `solved`, or inside `reward` / `result` / `outcome`; None when absent."""
+    """A record's success: `success`/`solved`, or inside `reward`/`result`/`outcome`; None when absent."""
     for holder in (record, record.get("reward"), record.get("result"), record.get("outcome")):
         if isinstance(holder, Mapping):
             for key in ("success", "solved"):
@@ -59,7 +59,8 @@ def pass_at_k(records: Iterable[Mapping[str, Any]], ks: Sequence[int] = DEFAULT_
         ValueError: A record has no task id or no success.
     """
     attempts: dict[str, dict[str, dict[Any, list[tuple[float, int, bool]]]]] = defaultdict(
-        lambda: defaultdict(lambda: defaultdict(list)))
+        lambda: defaultdict(lambda: defaultdict(list))
+    )
     for order, record in enumerate(records):
         success = success_of(record)
         if "task_id" not in record or success is None:
@@ -80,8 +81,15 @@ def pass_at_k(records: Iterable[Mapping[str, Any]], ks: Sequence[int] = DEFAULT_
                 best = min(best, first)
             solved_at.append(best)
         n = len(solved_at)
-        out.append(PassAtK(env=env, tasks=n, samples=samples, min_attempts=int(fewest),
-                           pass_at={k: sum(a <= k for a in solved_at) / n for k in ks}))
+        out.append(
+            PassAtK(
+                env=env,
+                tasks=n,
+                samples=samples,
+                min_attempts=int(fewest),
+                pass_at={k: sum(a <= k for a in solved_at) / n for k in ks},
+            )
+        )
     return out
 
 
@@ -91,8 +99,12 @@ def table(results: Sequence[PassAtK]) -> str:
     head = f"{'env':<10}{'tasks':>7}{'samples':>9}" + "".join(f"{f'Pass@{k}':>9}" for k in ks)
     rows = [head]
     for r in results:
-        rows.append(f"{r.env:<10}{r.tasks:>7}{r.samples:>9}" + "".join(f"{100 * r.pass_at[k]:>9.2f}" for k in ks))
+        rows.append(
+            f"{r.env:<10}{r.tasks:>7}{r.samples:>9}" + "".join(f"{100 * r.pass_at[k]:>9.2f}" for k in ks)
+        )
         if r.min_attempts < max(ks):
-            rows.append(f"  note: some task has only {r.min_attempts} attempts; Pass@k for k > {r.min_attempts} "
-                        "counts the missing attempts as failures")
+            rows.append(
+                f"  note: some task has only {r.min_attempts} attempts; Pass@k for k > {r.min_attempts} "
+                "counts the missing attempts as failures"
+            )
     return "\n".join(rows)

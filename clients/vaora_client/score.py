@@ -79,7 +79,9 @@ class ScoreSummary:
     failed: int = 0
     elapsed_s: float = 0.0
     stopped: str | None = None
-    components: dict[str, ComponentStats] = field(default_factory=lambda: {c: ComponentStats() for c in COMPONENTS})
+    components: dict[str, ComponentStats] = field(
+        default_factory=lambda: {c: ComponentStats() for c in COMPONENTS}
+    )
 
     def add(self, record: Mapping[str, Any]) -> None:
         """Count one output record."""
@@ -99,8 +101,10 @@ class ScoreSummary:
             if s.n:
                 rows.append(f"{name:<12}{s.n:>8}{s.mean:>10.4f}{s.low:>10.4f}{s.high:>10.4f}")
         rate = self.scored / self.elapsed_s if self.elapsed_s else 0.0
-        rows.append(f"lines {self.lines}  resumed {self.resumed}  scored now {self.scored}  errors {self.failed}  "
-                    f"{self.elapsed_s:.1f}s  {rate:.1f} lines/s")
+        rows.append(
+            f"lines {self.lines}  resumed {self.resumed}  scored now {self.scored}  errors {self.failed}  "
+            f"{self.elapsed_s:.1f}s  {rate:.1f} lines/s"
+        )
         if self.stopped:
             rows.append(f"STOPPED EARLY (run again to resume): {self.stopped}")
         return "\n".join(rows)
@@ -112,9 +116,16 @@ def item_from_record(record: Mapping[str, Any], expert: str | None) -> RewardIte
     if not isinstance(completion, str):
         raise TypeError("completion must be a string")
     if "outcome" in record:
-        return OutcomeRewardItem(outcome=record["outcome"], completion=completion, config=record.get("config"))
-    return RewardItem(env=str(record.get("env", DEFAULT_ENV)), task_id=str(record["task_id"]),
-                      completion=completion, expert=record.get("expert", expert), config=record.get("config"))
+        return OutcomeRewardItem(
+            outcome=record["outcome"], completion=completion, config=record.get("config")
+        )
+    return RewardItem(
+        env=str(record.get("env", DEFAULT_ENV)),
+        task_id=str(record["task_id"]),
+        completion=completion,
+        expert=record.get("expert", expert),
+        config=record.get("config"),
+    )
 
 
 def resume_point(output: Path, summary: ScoreSummary) -> int:
@@ -171,8 +182,10 @@ async def _score_chunk(client: AsyncClient, chunk: list[tuple[int, str]], expert
             items.append(item_from_record(record, expert))
             where.append(len(records))
         except (ValueError, KeyError, TypeError) as exc:
-            record = {"line": number + 1,
-                      "error": {"code": "bad_input", "message": f"{type(exc).__name__}: {exc}", "field": None}}
+            record = {
+                "line": number + 1,
+                "error": {"code": "bad_input", "message": f"{type(exc).__name__}: {exc}", "field": None},
+            }
         records.append(record)
     results = await client.reward_batch(items) if items else []
     for position, result in zip(where, results, strict=True):
@@ -200,9 +213,11 @@ async def score_file(job: ScoreJob) -> ScoreSummary:
     summary.lines = _count_lines(job.input)
     progress = Progress(summary.lines, initial=summary.resumed, label="lines", enabled=job.progress)
     pending: deque[asyncio.Task[list[dict]]] = deque()
-    async with AsyncClient(job.url, max_concurrency=job.concurrency, max_batch_size=job.batch_size,
-                           retry=job.retry) as client:
+    async with AsyncClient(
+        job.url, max_concurrency=job.concurrency, max_batch_size=job.batch_size, retry=job.retry
+    ) as client:
         with job.output.open("a", encoding="utf-8") as out:
+
             def write(records: list[dict]) -> None:
                 for record in records:
                     out.write(json.dumps(record, ensure_ascii=False) + "\n")

@@ -31,7 +31,9 @@ __all__ = [
     "vaora_success",
 ]
 
-STEP_CACHE_SIZE = 8  # batches remembered per process; TRL calls every reward function on the same step in turn
+STEP_CACHE_SIZE = (
+    8  # batches remembered per process; TRL calls every reward function on the same step in turn
+)
 DEFAULT_ENV = "phyre"  # when the dataset has no `env` column
 log = logging.getLogger(__name__)
 
@@ -69,9 +71,12 @@ def _client(settings: ServiceSettings) -> Client:
     key = (os.getpid(), url, settings)  # a forked worker gets its own pool
     with _lock:
         if key not in _clients:
-            _clients[key] = Client(url, timeout=Timeout(read=settings.timeout_s),
-                                   retry=RetryPolicy(total=max(120.0, 2 * settings.timeout_s)),
-                                   max_batch_size=settings.max_batch_size)
+            _clients[key] = Client(
+                url,
+                timeout=Timeout(read=settings.timeout_s),
+                retry=RetryPolicy(total=max(120.0, 2 * settings.timeout_s)),
+                max_batch_size=settings.max_batch_size,
+            )
         return _clients[key]
 
 
@@ -85,7 +90,9 @@ def completion_text(completion: Any) -> str:
         if isinstance(content, str):
             parts.append(content)
         else:  # multimodal content parts
-            parts.extend(str(p.get("text", "")) for p in content if isinstance(p, dict) and p.get("type") == "text")
+            parts.extend(
+                str(p.get("text", "")) for p in content if isinstance(p, dict) and p.get("type") == "text"
+            )
     return "".join(parts)
 
 
@@ -137,16 +144,26 @@ class VaoraReward:
     def __repr__(self) -> str:
         return f"VaoraReward({self.component!r}, {self.settings!r})"
 
-    def __call__(self, prompts: Sequence[Any], completions: Sequence[Any], **columns: Any) -> list[float | None]:
-        """Score a step; extra TRL keywords (`completion_ids`, `trainer_state`, `log_metric`, ...) are read or ignored."""
+    def __call__(
+        self, prompts: Sequence[Any], completions: Sequence[Any], **columns: Any
+    ) -> list[float | None]:
+        """Score a step; other TRL keywords (`completion_ids`, `trainer_state`, ...) are ignored."""
         settings = self.settings
         task_ids = columns.get(settings.task_id_column)
         if task_ids is None:
-            raise BadRequestError(f"the dataset has no {settings.task_id_column!r} column", status_code=0)
+            raise ValueError(
+                f"the dataset has no {settings.task_id_column!r} column (the task id of each prompt)"
+            )
         envs = columns.get(settings.env_column) or [settings.default_env] * len(completions)
-        items = [RewardItem(env=str(env), task_id=str(task), completion=completion_text(completion),
-                            expert=settings.expert)
-                 for env, task, completion in zip(envs, task_ids, completions, strict=True)]
+        items = [
+            RewardItem(
+                env=str(env),
+                task_id=str(task),
+                completion=completion_text(completion),
+                expert=settings.expert,
+            )
+            for env, task, completion in zip(envs, task_ids, completions, strict=True)
+        ]
         scored = _score_step(settings, items)
         log_metric: Callable[[str, float], None] | None = columns.get("log_metric")
         if log_metric is not None and self.component == "gated":

@@ -16,8 +16,17 @@ from .models import RewardItem
 __all__ = ["GDPO_REWARD_KEYS", "RESULT_KEYS", "compute_score"]
 
 # Every result dict has exactly these keys (verl stacks each key across the batch into reward_extra_info).
-RESULT_KEYS = ("score", "gated", "grounding", "placement", "collision", "p_success", "success", "format_ok",
-               "error")
+RESULT_KEYS = (
+    "score",
+    "gated",
+    "grounding",
+    "placement",
+    "collision",
+    "p_success",
+    "success",
+    "format_ok",
+    "error",
+)
 GDPO_REWARD_KEYS = ("gated", "grounding")  # algorithm.gdpo_reward_keys: the two GDPO rewards (reward issue)
 DEFAULT_ENV = "phyre"  # used when neither extra_info["env"] nor data_source ("vaora/<env>") names one
 DATA_SOURCE_PREFIX = "vaora/"  # data_source written by `vaora-client dataset`
@@ -43,13 +52,22 @@ def _env(data_source: str, extra_info: Mapping[str, Any]) -> str:
     if extra_info.get("env"):
         return str(extra_info["env"])
     if data_source and data_source.startswith(DATA_SOURCE_PREFIX):
-        return data_source[len(DATA_SOURCE_PREFIX):]
+        return data_source[len(DATA_SOURCE_PREFIX) :]
     return DEFAULT_ENV
 
 
 def _failed(message: str) -> dict[str, float | bool | str]:
-    return {"score": 0.0, "gated": 0.0, "grounding": 0.0, "placement": 0.0, "collision": 0.0,
-            "p_success": 0.0, "success": False, "format_ok": False, "error": message}
+    return {
+        "score": 0.0,
+        "gated": 0.0,
+        "grounding": 0.0,
+        "placement": 0.0,
+        "collision": 0.0,
+        "p_success": 0.0,
+        "success": False,
+        "format_ok": False,
+        "error": message,
+    }
 
 
 async def compute_score(
@@ -92,7 +110,9 @@ async def compute_score(
     del kwargs
     info = extra_info or {}
     task_id = info.get("task_id", ground_truth)
-    item = RewardItem(env=_env(data_source, info), task_id=str(task_id), completion=solution_str, expert=expert)
+    item = RewardItem(
+        env=_env(data_source, info), task_id=str(task_id), completion=solution_str, expert=expert
+    )
     coalescer = _coalescer(url_from_env(url), timeout_s, max_batch_size, linger_s)
     try:
         result = await coalescer.score(item)
@@ -104,6 +124,14 @@ async def compute_score(
         if raise_on_error:
             raise result
         return _failed(f"ItemError[{result.code}]: {result.message}")
-    return {"score": result.score, "gated": result.gated, "grounding": result.grounding,
-            "placement": result.placement, "collision": result.collision, "p_success": result.p_success,
-            "success": result.success, "format_ok": result.format_ok, "error": ""}
+    return {
+        "score": result.score,
+        "gated": result.gated,
+        "grounding": result.grounding,
+        "placement": result.placement,
+        "collision": result.collision,
+        "p_success": result.p_success,
+        "success": result.success,
+        "format_ok": result.format_ok,
+        "error": "",
+    }
