@@ -51,7 +51,7 @@ def _raw_tasks() -> dict[str, dict]:
 
 @cache
 def all_task_ids() -> tuple[str, ...]:
-    """All 2,500 ids, sorted ("00000:000" ... "00024:099")."""
+    """All 2,500 ids, sorted ("00000:000" ... "00024:693"): 100 per template."""
     return tuple(sorted(_raw_tasks()))
 
 
@@ -62,7 +62,7 @@ def load_scene(task_id: str) -> Scene:
         raw = _raw_tasks()[task_id]
     except (KeyError, TypeError):
         raise UnknownTaskError(
-            f"unknown PHYRE task_id {task_id!r}; ids look like '00000:000' (templates 00000-00024, 000-099)"
+            f"unknown PHYRE task_id {task_id!r}; ids look like '00000:000' (template 00000-00024, then the task number; see GET /tasks)"
         ) from None
     body1, body2, _ = raw["goal"]
     return Scene(

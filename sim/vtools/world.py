@@ -25,6 +25,10 @@ TOOL_DENSITY = 1.0  # js_contexts.py:320 addTool: density 1
 TOOL_FRICTION = 0.5  # constants.py / level defaults: the tool takes the world's default friction
 TOOL_ELASTICITY = 0.5  # constants.py / level defaults: and default elasticity
 MOVE_EPS = 0.5  # world units a goal body must leave its start pose by to count as moving (chain)
+# Chipmunk 7 clips contact edges in counter-clockwise order where Chipmunk 6 lists penetrating
+# vertices in clockwise order; the sequential solver's result depends on that order, so the world
+# is simulated mirrored (x -> width - x), which makes the two orders agree (fidelity_vtools.py).
+MIRROR = True
 
 CT_SOLID, CT_GOAL_OBJECT, CT_REGION, CT_ACTION = 1, 2, 3, 4
 
@@ -87,9 +91,11 @@ class _Rule:
 class _Contacts:
     """The action body's first touches: which bodies, and the first non-wall one in detail."""
 
-    __slots__ = ("index_of", "walls", "action", "step", "first", "first_step", "pending", "hit")
+    __slots__ = ("flip", "index_of", "walls", "action", "step", "first", "first_step", "pending", "hit")
 
-    def __init__(self, index_of: dict[pymunk.Shape, int], walls: set[int], action: pymunk.Body) -> None:
+    def __init__(self, index_of: dict[pymunk.Shape, int], walls: set[int], action: pymunk.Body,
+                 flip: _Flip) -> None:
+        self.flip = flip
         self.index_of = index_of
         self.walls = walls
         self.action = action
@@ -111,19 +117,45 @@ class _Contacts:
             body = other.body
             target = body if body.body_type == pymunk.Body.DYNAMIC else self.action
             points = arbiter.contact_point_set.points
-            point = tuple(points[0].point_a) if points else tuple(self.action.position)
+            point = tuple(points[0].point_a) if points else tuple(self.action.position)  # simulated frame
             self.pending = (index, point, target, tuple(target.velocity), target.angular_velocity,
                             tuple(self.action.velocity))
 
     def settle(self) -> None:
         index, point, target, v0, w0, incoming = self.pending
         v1 = target.velocity
+        f = self.flip
         self.hit = Collision(
-            step=self.step, body=index, point=(float(point[0]), float(point[1])),
-            velocity_change=(v1[0] - v0[0], v1[1] - v0[1]),
-            spin_change=target.angular_velocity - w0, incoming=incoming,
+            step=self.step, body=index, point=f.point(point),
+            velocity_change=f.vector((v1[0] - v0[0], v1[1] - v0[1])),
+            spin_change=f.spin(target.angular_velocity - w0), incoming=f.vector(incoming),
         )
         self.pending = None
+
+
+class _Flip:
+    """World <-> simulated frame: the identity, or the mirror x -> width - x (see MIRROR)."""
+
+    __slots__ = ("on", "width")
+
+    def __init__(self, on: bool, width: float) -> None:
+        self.on = on
+        self.width = width
+
+    def point(self, p: tuple[float, float]) -> tuple[float, float]:
+        return (self.width - p[0], p[1]) if self.on else (p[0], p[1])
+
+    def vector(self, v: tuple[float, float]) -> tuple[float, float]:
+        return (-v[0], v[1]) if self.on else (v[0], v[1])
+
+    def spin(self, w: float) -> float:
+        return -w if self.on else w
+
+    def local(self, verts: tuple[tuple[float, float], ...]) -> list[tuple[float, float]]:
+        return [(-x, y) for x, y in verts] if self.on else list(verts)
+
+    def world(self, verts: tuple[tuple[float, float], ...], offset: tuple[float, float]) -> list:
+        return [self.point((x + offset[0], y + offset[1])) for x, y in verts]
 
 
 def _space(gravity: float) -> pymunk.Space:
@@ -147,6 +179,7 @@ class PymunkEngine:
         physics: tuple[BodyPhysics, ...] = scene.extra["physics"]
         rule_spec: GoalRule = scene.extra["rule"]
         space = _space(scene.extra["gravity"])
+        flip = _Flip(MIRROR, scene.width)
         static = space.static_body
         goal_objects = set(rule_spec.objects)
         index_of: dict[pymunk.Shape, int] = {}
@@ -158,21 +191,22 @@ class PymunkEngine:
                 continue
             if body.dynamic:
                 pb = pymunk.Body(phys.mass, phys.moment)
-                pb.position = body.position
-                pb.angle = body.angle
+                pb.position = flip.point(body.position)
+                pb.angle = flip.spin(body.angle)
                 space.add(pb)
-                owner, offset = pb, (0.0, 0.0)
+                owner = pb
             else:
-                pb, owner, offset = None, static, body.position
+                pb, owner = None, static
             bodies.append(pb)
             ctype = CT_GOAL_OBJECT if body.index in goal_objects else CT_SOLID
             if rule_spec.kind == "touch" and body.index == rule_spec.region:
                 ctype = CT_REGION
             for shape in body.shapes:
                 if isinstance(shape, Circle):
-                    ps: pymunk.Shape = pymunk.Circle(owner, shape.radius, offset)
+                    centre = (0.0, 0.0) if body.dynamic else flip.point(body.position)
+                    ps: pymunk.Shape = pymunk.Circle(owner, shape.radius, centre)
                 else:
-                    ps = pymunk.Poly(owner, [(x + offset[0], y + offset[1]) for x, y in shape.vertices])
+                    ps = pymunk.Poly(owner, _verts(flip, shape.vertices, body))
                 ps.friction = phys.friction
                 ps.elasticity = phys.elasticity
                 ps.collision_type = ctype
@@ -186,7 +220,7 @@ class PymunkEngine:
                 index_of[ps] = body.index
                 space.add(ps)
             if phys.sensor is not None and body.index == rule_spec.region:
-                ps = pymunk.Poly(owner, [(x + offset[0], y + offset[1]) for x, y in phys.sensor])
+                ps = pymunk.Poly(owner, _verts(flip, phys.sensor, body))
                 ps.sensor = True
                 ps.collision_type = CT_REGION
                 region_shape = ps
@@ -200,42 +234,54 @@ class PymunkEngine:
             polys = tuple(tuple(v) for v in action_body.world_vertices())
             (gx, gy), mass, moment = compound_frame(polys, TOOL_DENSITY)
             action = pymunk.Body(mass, moment)
-            action.position = (gx, gy)
+            action.position = flip.point((gx, gy))
             space.add(action)
             for poly in polys:
-                ps = pymunk.Poly(action, [(x - gx, y - gy) for x, y in poly])
+                ps = pymunk.Poly(action, flip.local(tuple((x - gx, y - gy) for x, y in poly)))
                 ps.friction = TOOL_FRICTION
                 ps.elasticity = TOOL_ELASTICITY
                 ps.collision_type = CT_ACTION
                 index_of[ps] = action_body.index
                 space.add(ps)
             walls = {b.index for b in scene.bodies if b.is_wall}
-            contacts = _Contacts(index_of, walls, action)
+            contacts = _Contacts(index_of, walls, action, flip)
             space.on_collision(CT_ACTION, None, begin=contacts.begin)
-        return _run(space, rule, contacts, bodies, action, scene, max_steps, frame_every)
+        return _run(space, rule, contacts, bodies, action, scene, max_steps, frame_every, flip)
 
 
-def _poses(bodies: list[pymunk.Body | None], scene: Scene, action: pymunk.Body | None) -> tuple:
+def _verts(flip: _Flip, verts: tuple[tuple[float, float], ...], body: Body) -> list[tuple[float, float]]:
+    # Dynamic shapes are local to their body; static ones hang on the static body in world units.
+    return flip.local(verts) if body.dynamic else flip.world(verts, body.position)
+
+
+def _pose(flip: _Flip, pb: pymunk.Body) -> tuple[float, float, float]:
+    x, y = flip.point(tuple(pb.position))
+    return (x, y, flip.spin(pb.angle))
+
+
+def _poses(bodies: list[pymunk.Body | None], scene: Scene, action: pymunk.Body | None,
+           flip: _Flip) -> tuple:
     out = []
     for body, pb in zip(scene.bodies, bodies, strict=True):
         if pb is None:
             out.append((body.position[0], body.position[1], body.angle))
         else:
-            out.append((pb.position[0], pb.position[1], pb.angle))
+            out.append(_pose(flip, pb))
     if action is not None:
-        out.append((action.position[0], action.position[1], action.angle))
+        out.append(_pose(flip, action))
     return tuple(out)
 
 
 def _run(space: pymunk.Space, rule: _Rule, contacts: _Contacts | None, bodies: list,
-         action: pymunk.Body | None, scene: Scene, max_steps: int, frame_every: int) -> Trace:
+         action: pymunk.Body | None, scene: Scene, max_steps: int, frame_every: int,
+         flip: _Flip) -> Trace:
     goal_index = scene.goal.body1
     goal = bodies[goal_index]
-    start = scene.bodies[goal_index].position
+    start = flip.point(scene.bodies[goal_index].position)
     chain: Motion | None = None
     frames: list[Frame] = []
     if frame_every > 0:
-        frames.append(Frame(0, _poses(bodies, scene, action)))
+        frames.append(Frame(0, _poses(bodies, scene, action, flip)))
     # pymunk's Space.step only adds Python bookkeeping (deferred adds/removes, post-step callbacks)
     # that rollouts never use; the first call runs it (and its body checks), later ones go straight
     # to cpSpaceStep, which halves a rollout's time (benchmarks/speed_vtools.py).
@@ -258,10 +304,11 @@ def _run(space: pymunk.Space, rule: _Rule, contacts: _Contacts | None, bodies: l
         if chain is None and goal is not None:
             p = goal.position
             if math.hypot(p[0] - start[0], p[1] - start[1]) > MOVE_EPS:
-                chain = Motion(n, (p[0], p[1]), tuple(goal.velocity), goal.angular_velocity)
+                chain = Motion(n, flip.point((p[0], p[1])), flip.vector(tuple(goal.velocity)),
+                               flip.spin(goal.angular_velocity))
         solved = rule.won()
         if frame_every > 0 and (n % frame_every == 0 or solved or n == max_steps):
-            frames.append(Frame(n, _poses(bodies, scene, action)))
+            frames.append(Frame(n, _poses(bodies, scene, action, flip)))
         if solved:
             break
     return Trace(

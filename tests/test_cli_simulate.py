@@ -1,0 +1,43 @@
+"""`vaora simulate`: a JSONL batch through the simulator; bad lines get an error, the run goes on."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+
+def test_simulate_command(tmp_path: Path) -> None:
+    lines = [
+        {"env": "phyre", "task_id": "00000:000", "action": [0.5, 0.9, 0.3], "action_space": "normalized"},
+        "not json",
+        {"env": "nope", "task_id": "00000:000", "action": [0.5, 0.5, 0.5]},
+        {"env": "phyre", "task_id": "00000:000", "action": [1, 2]},
+        {"env": "phyre", "task_id": "77777:000", "action": [0.5, 0.5, 0.5]},
+        {"env": "phyre", "task_id": "00000:000", "action": [128, 30, 10], "action_space": "pixel"},
+        {"env": "phyre", "task_id": "00000:000", "action": [3, 0.5, 0.5]},
+    ]
+    src = tmp_path / "in.jsonl"
+    src.write_text("\n".join(line if isinstance(line, str) else json.dumps(line) for line in lines) + "\n")
+    out = tmp_path / "out.jsonl"
+    proc = subprocess.run(
+        [sys.executable, "-m", "service.cli", "simulate", "--input", str(src), "--output", str(out), "--workers", "2"],
+        capture_output=True, text=True, check=True,
+    )
+    rows = [json.loads(x) for x in out.read_text().splitlines()]
+    assert len(rows) == len(lines)
+    assert rows[0]["status"] in {"SOLVED", "NOT_SOLVED"} and "outcome" in rows[0]
+    assert isinstance(rows[0]["first_contact_index"], int) and rows[0]["task_id"] == "00000:000"
+    assert rows[1]["error"]["field"] == "line"
+    assert rows[2]["error"]["field"] == "env" and "phyre" in rows[2]["error"]["message"]
+    assert rows[3]["error"]["field"] == "action"
+    assert rows[4]["error"]["field"] == "task_id"
+    assert rows[5]["status"] in {"SOLVED", "NOT_SOLVED"}
+    assert rows[6]["status"] == "INVALID" and rows[6]["invalid_reason"] == "out_of_range"
+    assert "4 with errors" in proc.stderr
+
+
+def test_missing_arguments_exit_nonzero() -> None:
+    proc = subprocess.run([sys.executable, "-m", "service.cli", "simulate"], capture_output=True, text=True)
+    assert proc.returncode == 2 and "--input" in proc.stderr
