@@ -53,6 +53,8 @@ def normalize_label(text: str) -> str | None:
     Returns:
         One of the nine keys of `sim.labels.LABEL_CELLS`, or None.
     """
+    if text in LABEL_CELLS:
+        return text
     if len(text) > 64:
         return None
     words = text.upper().translate(_SEPARATORS).split()

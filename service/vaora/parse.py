@@ -28,7 +28,8 @@ SECTIONS = (
     "placement_answer",
     "action",
 )
-_SECTION_SET = frozenset(SECTIONS)
+# Tag text (as split out of `<...>`) to (section, is closing tag).
+_TAG_NAMES = {**{s: (s, False) for s in SECTIONS}, **{f"/{s}": (s, True) for s in SECTIONS}}
 # A tag is `<name>` or `</name>`, no spaces inside; bounded length keeps each attempt O(1).
 _TAG = re.compile(r"<(/?[A-Za-z_][A-Za-z0-9_]{0,39})>")
 # Characters tolerated between sections besides whitespace: quotes and code fences around the whole
@@ -36,6 +37,8 @@ _TAG = re.compile(r"<(/?[A-Za-z_][A-Za-z0-9_]{0,39})>")
 _STRAY = frozenset(" \t\r\n\f\v\"'`")
 # An `<action>` body longer than this is not `[x, y, r]` (paper Appendix "Prompts": "Output ONLY").
 MAX_ACTION_CHARS = 200  # paper Appendix "Prompts", <action>
+# `[x, y, r]` with single spaces (the body is whitespace-collapsed first); others go to the tokenizer.
+_ACTION_FAST = re.compile(r"\[?(-?\d+(?:\.\d+)?) ?, ?(-?\d+(?:\.\d+)?) ?, ?(-?\d+(?:\.\d+)?)\]?\.?")
 # Details keep at most this much of a line's text.
 MAX_LINE_TEXT = 200  # report size bound, not a rule
 
@@ -107,7 +110,8 @@ def parse(completion: str, config: RewardConfig = DEFAULT_CONFIG) -> Reasoning:
     if truncated:
         text = text[-config.max_completion_chars:]
     parts = _TAG.split(text)
-    blocks = _last_blocks(parts)
+    well_formed = _format_ok(parts)
+    blocks = {name: parts[4 * k + 2] for k, name in enumerate(SECTIONS)} if well_formed else _last_blocks(parts)
     action, action_error = _action(blocks.get("action"))
     return Reasoning(
         scene=_lines(blocks.get("scene_answer"), grammar.scene_claim),
@@ -115,7 +119,7 @@ def parse(completion: str, config: RewardConfig = DEFAULT_CONFIG) -> Reasoning:
         placements=_lines(blocks.get("placement_answer"), grammar.placement_claim),
         action=action,
         action_error=action_error,
-        format_ok=not truncated and _format_ok(parts),
+        format_ok=not truncated and well_formed,
         truncated=truncated,
     )
 
@@ -144,11 +148,9 @@ def _last_blocks(parts: list[str], only: str | None = None) -> dict[str, str]:
     """
     by_name: dict[str, list[tuple[int, bool]]] = {}
     for k in range(1, len(parts), 2):
-        tag = parts[k].lower()
-        closing = tag[0] == "/"
-        name = tag[1:] if closing else tag
-        if (name == only) if only is not None else (name in _SECTION_SET):
-            by_name.setdefault(name, []).append((k, closing))
+        known = _TAG_NAMES.get(parts[k]) or _TAG_NAMES.get(parts[k].lower())
+        if known is not None and (only is None or known[0] == only):
+            by_name.setdefault(known[0], []).append((k, known[1]))
     blocks: dict[str, str] = {}
     for name, found in by_name.items():
         close = len(found) - 1
@@ -182,10 +184,11 @@ def _lines(body: str | None, claim_of: object) -> tuple[Line, ...]:
     if body is None:
         return ()
     out: list[Line] = []
+    append = out.append
     for raw in body.splitlines():
         stripped = raw.strip()
         if stripped:
-            out.append(Line(len(out), stripped[:MAX_LINE_TEXT], claim_of(stripped)))  # type: ignore[operator]
+            append(Line(len(out), stripped[:MAX_LINE_TEXT], claim_of(stripped)))  # type: ignore[operator]
     return tuple(out)
 
 
@@ -195,7 +198,8 @@ def _action(body: str | None) -> tuple[tuple[float, float, float] | None, str | 
         return None, "missing"
     if len(body) > MAX_ACTION_CHARS:
         return None, "unparsed"
-    values = grammar.numbers_only(body)
+    m = _ACTION_FAST.fullmatch(" ".join(body.split()))
+    values = [float(v) for v in m.groups()] if m is not None else grammar.numbers_only(body)
     if values is None or len(values) != 3:
         return None, "unparsed"
     x, y, r = values

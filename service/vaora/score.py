@@ -164,17 +164,13 @@ def score_reasoning(reasoning: Reasoning, outcome: Outcome, config: RewardConfig
     Raises:
         ValueError: the outcome holds a non-finite coordinate.
     """
-    _check_finite(outcome)
-    by_name: dict[str, list[int]] = {}
-    for k, obj in enumerate(outcome.objects):
-        by_name.setdefault(_norm_name(obj.name), []).append(k)
-    r_g, scene_verdicts = grounding_reward(reasoning.scene, outcome.objects, by_name, config)
-    r_c, collision_verdicts = collision_reward(reasoning.collisions, outcome.events, by_name, config)
-    r_p, placement_verdicts = placement_reward(reasoning.placements, outcome, by_name, config)
-    invalid = outcome.status is SimulationStatus.INVALID
+    by_name = _objects_by_name(outcome)
+    r_g, scene_verdicts = _grounding(reasoning.scene, outcome.objects, by_name, config)
+    r_c, collision_verdicts = _collision(reasoning.collisions, outcome.events, by_name, config)
+    r_p, placement_verdicts = _placement(reasoning.placements, outcome, by_name, config)
     p = gate(reasoning, outcome)
     gated = p * (1.0 + r_p + r_c)
-    action_verdict = reasoning.action_error or ("invalid" if invalid else "ok")
+    action_verdict = reasoning.action_error or ("invalid" if outcome.status is SimulationStatus.INVALID else "ok")
     details = Details(scene_verdicts, collision_verdicts, placement_verdicts, action_verdict, reasoning.truncated)
     return RewardBreakdown(
         gated=gated, grounding=r_g, placement=r_p, collision=r_c, p_success=p,
@@ -196,7 +192,7 @@ def gate(reasoning: Reasoning, outcome: Outcome) -> float:
     return _clamp(float(p)) if math.isfinite(p) else 0.0
 
 
-def grounding_reward(
+def _grounding(
     lines: Sequence[Line[SceneClaim]], objects: Sequence[SceneObject], by_name: dict[str, list[int]],
     config: RewardConfig = DEFAULT_CONFIG,
 ) -> tuple[float, tuple[Verdict, ...]]:
@@ -224,11 +220,9 @@ def grounding_reward(
         else:
             eligible[claim.name].append(k)
     for name, rows in eligible.items():
-        if not rows:
-            continue
         columns = by_name[name]
         distances = [[_scene_distance(lines[k].claim, objects[j]) for j in columns] for k in rows]  # type: ignore[arg-type]
-        for row, col in enumerate(min_cost_assignment(distances)):
+        for row, col in enumerate(min_cost_assignment(distances) if len(columns) > 1 else (0,) * len(rows)):
             k, obj = rows[row], objects[columns[col]]
             claim = lines[k].claim
             s = 0.5 * soft(claim.label, scene_label(obj.x, obj.y)) + 0.5 * max(
@@ -237,7 +231,7 @@ def grounding_reward(
     return _weighted(verdicts, config.w_grounding, config.p_grounding)
 
 
-def collision_reward(
+def _collision(
     lines: Sequence[Line[CollisionClaim]], events: Sequence[Event], by_name: dict[str, list[int]],
     config: RewardConfig = DEFAULT_CONFIG,
 ) -> tuple[float, tuple[Verdict, ...]]:
@@ -252,42 +246,43 @@ def collision_reward(
     """
     truth = [(e.subject.upper(), _norm_name(e.target), _upper(e.direction), _rotation(e.rotation), e.point)
              for e in events]
-    known = set(by_name).union(t[1] for t in truth)
     used: set[int] = set()
     verdicts: list[Verdict | None] = []
     for k, line in enumerate(lines):
         claim = line.claim
-        reason, best, best_score = UNPARSED, None, 0.0
-        if k >= config.max_collision_lines:
-            reason = OVER_LIMIT
-        elif claim is not None:
-            same = [j for j, t in enumerate(truth) if t[0] == claim.subject and t[1] == claim.target]
-            fits = [j for j in same if _fits(claim, truth[j][2], truth[j][3])]
-            free = [j for j in fits if j not in used]
-            if claim.target not in known:
-                reason = NONEXISTENT
-            elif not any(t[0] == claim.subject for t in truth):
-                reason = NO_EVENT
-            elif not same:
-                reason = WRONG_TARGET
-            elif not fits:
-                reason = WRONG_DIRECTION
-            elif not free:
-                reason = DUPLICATE
-            else:
-                for j in free:
-                    px, py = truth[j][4]
-                    c = max(0.0, 1.0 - math.hypot(claim.x - px, claim.y - py) / CONTACT_NORM)
-                    if best is None or c > best_score:
-                        best, best_score = j, c
-                used.add(best)  # type: ignore[arg-type]
-                reason = MATCHED
-        verdicts.append(Verdict(line.index, line.text, reason, best_score if reason == MATCHED else 0.0,
-                                best if reason == MATCHED else None))
+        if k >= config.max_collision_lines or claim is None:
+            reason = OVER_LIMIT if k >= config.max_collision_lines else UNPARSED
+            verdicts.append(Verdict(line.index, line.text, reason, 0.0, None))
+            continue
+        best, best_score, same, fits = None, -1.0, False, False
+        for j, (subject, target, direction, rotation, (px, py)) in enumerate(truth):
+            if subject == claim.subject and target == claim.target:
+                same = True
+                if _fits(claim, direction, rotation):
+                    fits = True
+                    if j not in used:
+                        c = max(0.0, 1.0 - math.hypot(claim.x - px, claim.y - py) / CONTACT_NORM)
+                        if c > best_score:
+                            best, best_score = j, c
+        if best is not None:
+            used.add(best)
+            verdicts.append(Verdict(line.index, line.text, MATCHED, best_score, best))
+            continue
+        if fits:
+            reason = DUPLICATE
+        elif same:
+            reason = WRONG_DIRECTION
+        elif claim.target not in by_name and all(t[1] != claim.target for t in truth):
+            reason = NONEXISTENT
+        elif all(t[0] != claim.subject for t in truth):
+            reason = NO_EVENT
+        else:
+            reason = WRONG_TARGET
+        verdicts.append(Verdict(line.index, line.text, reason, 0.0, None))
     return _weighted(verdicts, config.w_collision, config.p_collision)
 
 
-def placement_reward(
+def _placement(
     lines: Sequence[Line[PlacementClaim]], outcome: Outcome, by_name: dict[str, list[int]],
     config: RewardConfig = DEFAULT_CONFIG,
 ) -> tuple[float, tuple[Verdict, ...]]:
@@ -435,15 +430,19 @@ def _rotation(value: str | None) -> str | None:
     return _ROTATION_SPELLINGS.get(upper, upper)
 
 
-def _check_finite(outcome: Outcome) -> None:
-    """Raise ValueError when any coordinate is inf or NaN (a sum of them is finite otherwise)."""
+def _objects_by_name(outcome: Outcome) -> dict[str, list[int]]:
+    """Indices of the outcome's objects under each normalised name; ValueError on a non-finite number
+    (any inf or NaN makes the sum of all coordinates non-finite)."""
+    by_name: dict[str, list[int]] = {}
     total = 0.0
-    for o in outcome.objects:
+    for k, o in enumerate(outcome.objects):
         x0, y0, x1, y1 = o.bbox
         total += o.x + o.y + o.size + x0 + y0 + x1 + y1
+        by_name.setdefault(_norm_name(o.name), []).append(k)
     for e in outcome.events:
         total += e.point[0] + e.point[1]
     if outcome.action is not None:
         total += outcome.action.x + outcome.action.y
     if not math.isfinite(total):
         raise ValueError("outcome holds a non-finite coordinate; objects, events and action must be finite")
+    return by_name
