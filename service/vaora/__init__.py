@@ -4,13 +4,11 @@ from service.vaora.config import DEFAULT_CONFIG, REWARD_VERSION, RewardConfig
 from service.vaora.grammar import CollisionClaim, PlacementClaim, SceneClaim
 from service.vaora.labels import normalize_label, soft
 from service.vaora.parse import SECTIONS, Line, Reasoning, parse, parse_action
+from service.vaora.breakdown import Details, RewardBreakdown, Verdict
 from service.vaora.score import (
-    Details,
     GatedReward,
     GroundingReward,
-    RewardBreakdown,
     VaoraReward,
-    Verdict,
     gate,
     score,
     score_reasoning,
