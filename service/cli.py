@@ -9,6 +9,7 @@ import sys
 # Each module has `register(subparsers)`, which adds its parser and sets `func(args) -> int`.
 COMMAND_MODULES = (
     "service.commands.simulate",
+    "expert.cli",
 )
 
 

@@ -1,0 +1,221 @@
+"""The action cache: one shared set of in-scene actions, simulated on every task, stored as status shards.
+
+Like PHYRE's `simulation_cache.py`, the candidate actions are one fixed set (uniform in [0, 1]^3,
+kept only when the ball lies inside the scene) shared by all tasks. The cache is a status matrix
+tasks x actions, written as shards of `TASKS_PER_SHARD` tasks x `ACTIONS_PER_BLOCK` actions so that a
+killed run resumes where it stopped. Shards are filled action block by action block (all tasks get
+block 0 before any gets block 1), so a partial cache is still even over tasks.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from collections.abc import Sequence
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from dataclasses import dataclass
+from functools import cache
+from pathlib import Path
+
+import numpy as np
+from tqdm import tqdm
+
+from sim.phyre.actions import map_normalized
+from sim.phyre.rollout import run
+from sim.phyre.tasks import all_task_ids
+
+ACTION_SET_SEED = 0  # seed of the shared action set (like PHYRE's cache, one fixed set for all tasks)
+ACTION_SET_SIZE = 10_000  # PHYRE's eval ranks 10,000 cached actions (`agents/neural_agent.py` rank_size)
+ACTIONS_PER_BLOCK = 128  # columns per shard
+TASKS_PER_SHARD = 25  # rows per shard (one shard = 3,200 rollouts, ~10-20 s on one core)
+TEMPLATE_SIZE = 100  # tasks per template (PHYRE.md "Getting the official tasks")
+DEFAULT_CACHE_DIR = Path("runs/expert-cache")  # git-ignored (`/runs/` in .gitignore)
+FORMAT_VERSION = 1
+
+# Status codes of the matrix (PHYRE's SimulationStatus: NOT_SOLVED -1, INVALID_INPUT 0, SOLVED 1,
+# `phyre/action_simulator.py:44-51`); UNKNOWN marks a pair not simulated yet.
+SOLVED = 1
+NOT_SOLVED = -1
+INVALID = 0
+UNKNOWN = -2
+
+
+@cache
+def action_set(size: int = ACTION_SET_SIZE, seed: int = ACTION_SET_SEED) -> np.ndarray:
+    """The shared candidate actions (size x 3, float64, PHYRE-normalised), all inside the scene."""
+    rng = np.random.default_rng(seed)
+    kept: list[np.ndarray] = []
+    count = 0
+    while count < size:
+        draw = rng.uniform(size=(size, 3))
+        ok = np.array([map_normalized(a).invalid_reason is None for a in draw])
+        kept.append(draw[ok])
+        count += int(ok.sum())
+    actions = np.concatenate(kept)[:size]
+    actions.setflags(write=False)
+    return actions
+
+
+def status_of(task_id: str, action: Sequence[float]) -> int:
+    """One rollout's status code (SOLVED, NOT_SOLVED or INVALID), via `sim.phyre.rollout.run`."""
+    rollout = run(task_id, action, "normalized")
+    if rollout.invalid_reason is not None or rollout.trace is None:
+        return INVALID
+    return SOLVED if rollout.trace.solved else NOT_SOLVED
+
+
+def simulate_block(task_ids: Sequence[str], actions: np.ndarray) -> np.ndarray:
+    """Status codes (len(task_ids) x len(actions), int8) of every pair; module-level for workers."""
+    out = np.empty((len(task_ids), len(actions)), dtype=np.int8)
+    for i, task_id in enumerate(task_ids):
+        for j, action in enumerate(actions):
+            out[i, j] = status_of(task_id, action)
+    return out
+
+
+@dataclass(frozen=True, slots=True)
+class ShardKey:
+    """One shard: a block of tasks x a block of actions."""
+
+    task_block: int
+    action_block: int
+    tasks_per_shard: int = TASKS_PER_SHARD
+    actions_per_block: int = ACTIONS_PER_BLOCK
+
+    @property
+    def name(self) -> str:
+        """File name of the shard."""
+        return f"a{self.action_block:03d}-t{self.task_block:03d}.npy"
+
+
+@dataclass(frozen=True, slots=True)
+class CacheStatuses:
+    """A loaded cache: task ids, the action set, statuses (tasks x actions, UNKNOWN where missing)."""
+
+    task_ids: tuple[str, ...]
+    actions: np.ndarray
+    statuses: np.ndarray
+
+    def rows(self, task_ids: Sequence[str]) -> np.ndarray:
+        """Row indices of `task_ids`."""
+        index = {t: i for i, t in enumerate(self.task_ids)}
+        return np.array([index[t] for t in task_ids], dtype=np.int64)
+
+    def simulated_columns(self) -> int:
+        """How many leading actions are simulated on every task."""
+        full = (self.statuses != UNKNOWN).all(axis=0)
+        return int(np.argmin(full)) if not full.all() else int(full.size)
+
+
+def _meta(actions_per_task: int, tasks_per_shard: int, actions_per_block: int) -> dict:
+    return {
+        "format_version": FORMAT_VERSION,
+        "action_set_seed": ACTION_SET_SEED,
+        "action_set_size": ACTION_SET_SIZE,
+        "actions_per_block": actions_per_block,
+        "tasks_per_shard": tasks_per_shard,
+        "actions_per_task": actions_per_task,
+        "statuses": {"SOLVED": SOLVED, "NOT_SOLVED": NOT_SOLVED, "INVALID": INVALID, "UNKNOWN": UNKNOWN},
+    }
+
+
+def _save_atomic(path: Path, array: np.ndarray) -> None:
+    tmp = path.with_suffix(".tmp.npy")
+    np.save(tmp, array)
+    os.replace(tmp, path)
+
+
+def pending_shards(cache_dir: Path, actions_per_task: int, tasks_per_shard: int = TASKS_PER_SHARD,
+                   actions_per_block: int = ACTIONS_PER_BLOCK) -> list[ShardKey]:
+    """Shards not on disk yet, in fill order (action block major)."""
+    n_tasks = len(all_task_ids())
+    blocks = -(-actions_per_task // actions_per_block)
+    task_blocks = -(-n_tasks // tasks_per_shard)
+    per_template = max(1, TEMPLATE_SIZE // tasks_per_shard)
+    # Strided over templates: the first quarter of every template, then the second, ... so that a
+    # partly filled action block still covers all 25 templates.
+    order = sorted(range(task_blocks), key=lambda t: (t % per_template, t))
+    keys = [ShardKey(t, a, tasks_per_shard, actions_per_block) for a in range(blocks) for t in order]
+    return [k for k in keys if not (cache_dir / k.name).exists()]
+
+
+def shard_inputs(key: ShardKey) -> tuple[tuple[str, ...], np.ndarray]:
+    """The task ids and actions of a shard."""
+    t, a = key.tasks_per_shard, key.actions_per_block
+    return all_task_ids()[key.task_block * t:(key.task_block + 1) * t], action_set()[key.action_block * a:(key.action_block + 1) * a]
+
+
+def build(cache_dir: Path = DEFAULT_CACHE_DIR, actions_per_task: int = 256, jobs: int = 2,
+          max_shards: int | None = None, progress: bool = True, tasks_per_shard: int = TASKS_PER_SHARD,
+          actions_per_block: int = ACTIONS_PER_BLOCK) -> int:
+    """Simulate the missing shards of a cache of `actions_per_task` actions on all tasks.
+
+    Resumable: finished shards are on disk (written atomically) and are skipped. Returns the
+    number of shards written by this call. `max_shards` stops early (for tests).
+    """
+    if actions_per_task > ACTION_SET_SIZE:
+        raise ValueError(f"actions_per_task must be <= {ACTION_SET_SIZE}")
+    cache_dir.mkdir(parents=True, exist_ok=True)
+    meta_path = cache_dir / "meta.json"
+    if meta_path.exists():
+        old = json.loads(meta_path.read_text())
+        if (old["tasks_per_shard"], old["actions_per_block"]) != (tasks_per_shard, actions_per_block):
+            raise ValueError(f"{cache_dir} was built with other shard sizes: {old}")
+    meta_path.write_text(json.dumps(_meta(actions_per_task, tasks_per_shard, actions_per_block), indent=2) + "\n")
+    np.save(cache_dir / "actions.npy", action_set())
+    todo = pending_shards(cache_dir, actions_per_task, tasks_per_shard, actions_per_block)[:max_shards]
+    written = 0
+    bar = tqdm(total=len(todo) * tasks_per_shard * actions_per_block, unit="rollout", disable=not progress,
+               desc="expert cache", smoothing=0.05)
+    with ProcessPoolExecutor(max_workers=max(1, jobs)) as pool:
+        queue = list(todo)
+        running: dict = {}
+        while queue or running:
+            while queue and len(running) < 2 * max(1, jobs):
+                key = queue.pop(0)
+                running[pool.submit(simulate_block, *shard_inputs(key))] = key
+            done, _ = wait(running, return_when=FIRST_COMPLETED)
+            for future in done:
+                key = running.pop(future)
+                block = future.result()
+                _save_atomic(cache_dir / key.name, block)
+                written += 1
+                bar.update(block.size)
+    bar.close()
+    return written
+
+
+def load(cache_dir: Path = DEFAULT_CACHE_DIR) -> CacheStatuses:
+    """Every shard on disk as one matrix (tasks x ACTION_SET_SIZE), UNKNOWN where not simulated."""
+    ids = all_task_ids()
+    statuses = np.full((len(ids), ACTION_SET_SIZE), UNKNOWN, dtype=np.int8)
+    meta_path = cache_dir / "meta.json"
+    meta = json.loads(meta_path.read_text()) if meta_path.exists() else {}
+    per_shard = meta.get("tasks_per_shard", TASKS_PER_SHARD)
+    per_block = meta.get("actions_per_block", ACTIONS_PER_BLOCK)
+    for path in sorted(cache_dir.glob("a*-t*.npy")):
+        if ".tmp" in path.name:
+            continue
+        a_part, t_part = path.stem.split("-")
+        a_block, t_block = int(a_part[1:]), int(t_part[1:])
+        block = np.load(path)
+        r0, c0 = t_block * per_shard, a_block * per_block
+        statuses[r0:r0 + block.shape[0], c0:c0 + block.shape[1]] = block
+    extra = cache_dir / "extra.npz"
+    if extra.exists():  # statuses filled in lazily by evaluation (see `expert.eval`)
+        data = np.load(extra)
+        statuses[data["rows"], data["cols"]] = data["statuses"]
+    return CacheStatuses(ids, action_set(), statuses)
+
+
+def save_extra(cache_dir: Path, rows: np.ndarray, cols: np.ndarray, values: np.ndarray) -> None:
+    """Add lazily simulated (row, col, status) entries to the cache (merged with earlier ones)."""
+    extra = cache_dir / "extra.npz"
+    if extra.exists():
+        old = np.load(extra)
+        rows = np.concatenate([old["rows"], rows])
+        cols = np.concatenate([old["cols"], cols])
+        values = np.concatenate([old["statuses"], values])
+    tmp = cache_dir / "extra.tmp.npz"
+    np.savez(tmp, rows=rows.astype(np.int32), cols=cols.astype(np.int32), statuses=values.astype(np.int8))
+    os.replace(tmp, extra)

@@ -1,0 +1,111 @@
+"""`vaora expert cache|train|eval`: build the action cache, train a checkpoint, evaluate one."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import shlex
+import sys
+from pathlib import Path
+
+from expert.cache import DEFAULT_CACHE_DIR
+
+DEFAULT_LOG = Path("runs/expert-train.jsonl")  # git-ignored training log (one JSON line per evaluation)
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    """Add the `expert` parser and its sub-subcommands."""
+    parser = subparsers.add_parser("expert", help="the success-probability expert r_DQN")
+    sub = parser.add_subparsers(dest="expert_command", required=True)
+
+    p = sub.add_parser("cache", help="simulate the shared action set on every task (resumable)")
+    p.add_argument("--actions", type=int, default=256, help="actions per task (multiple of 128)")
+    p.add_argument("--jobs", type=int, default=2, help="worker processes")
+    p.add_argument("--dir", type=Path, default=DEFAULT_CACHE_DIR)
+    p.set_defaults(func=_cache)
+
+    p = sub.add_parser("train", help="train a checkpoint on the cache")
+    p.add_argument("--split", default="full", help="full | cross1|cross2|cross3 | within-F | cross-F")
+    p.add_argument("--steps", type=int, default=3000)
+    p.add_argument("--scenes", type=int, default=16, help="scenes per batch")
+    p.add_argument("--actions", type=int, default=64, help="actions per scene in a batch")
+    p.add_argument("--lr", type=float, default=2e-3)
+    p.add_argument("--eval-every", type=int, default=500)
+    p.add_argument("--columns", type=int, default=None, help="cache columns to use (default: all complete)")
+    p.add_argument("--no-mirror", action="store_true", help="turn off mirror augmentation")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--threads", type=int, default=1)
+    p.add_argument("--dir", type=Path, default=DEFAULT_CACHE_DIR)
+    p.add_argument("--out", type=Path, default=None, help="checkpoint (default expert/weights/<split>.pt)")
+    p.add_argument("--log", type=Path, default=DEFAULT_LOG)
+    p.set_defaults(func=_train)
+
+    p = sub.add_parser("eval", help="AUCCESS and Pass@1/3/5 of a checkpoint on a split's test tasks")
+    p.add_argument("--split", required=True, help="split whose test side is scored (cross1, within-0, ...)")
+    p.add_argument("--weights", type=Path, default=None, help="checkpoint (default expert/weights/<split>.pt)")
+    p.add_argument("--columns", type=int, default=None, help="candidates per task (default: all complete)")
+    p.add_argument("--rank-size", type=int, default=0,
+                   help="also rank this many actions of the shared set, simulating uncached attempts (PHYRE: 10000)")
+    p.add_argument("--jobs", type=int, default=2, help="worker processes for --rank-size")
+    p.add_argument("--mc-tasks", type=int, default=0, help="test tasks for the MC-vs-model agreement (0: skip)")
+    p.add_argument("--mc-per-task", type=int, default=4)
+    p.add_argument("--mc-k", type=int, default=16)
+    p.add_argument("--threads", type=int, default=1)
+    p.add_argument("--dir", type=Path, default=DEFAULT_CACHE_DIR)
+    p.set_defaults(func=_eval)
+
+
+def _cache(args: argparse.Namespace) -> int:
+    from expert.cache import build
+
+    written = build(args.dir, args.actions, args.jobs)
+    print(json.dumps({"cache": str(args.dir), "actions_per_task": args.actions, "shards_written": written}))
+    return 0
+
+
+def _train(args: argparse.Namespace) -> int:
+    import torch
+
+    from expert.train import TrainConfig, train
+
+    torch.set_num_threads(args.threads)
+    config = TrainConfig(split=args.split, steps=args.steps, scenes_per_batch=args.scenes,
+                         actions_per_scene=args.actions, lr=args.lr, eval_every=args.eval_every,
+                         mirror=not args.no_mirror, columns=args.columns, seed=args.seed)
+    out = args.out or Path(__file__).parent / "weights" / f"{args.split}.pt"
+    command = "vaora " + " ".join(shlex.quote(a) for a in sys.argv[1:]) if sys.argv[1:2] == ["expert"] else ""
+    meta = train(config, out, args.dir, args.log, command=command)
+    print(json.dumps({"out": str(out), **meta["eval"]}))
+    return 0
+
+
+def _eval(args: argparse.Namespace) -> int:
+    import torch
+
+    from expert.cache import load
+    from expert.eval import evaluate_model, evaluate_oracle, evaluate_random, evaluate_ranked, mc_agreement
+    from expert.scorer import load_path, weights_path
+    from expert.train import observations, split_sides
+
+    torch.set_num_threads(args.threads)
+    path = args.weights or weights_path(args.split)
+    expert = load_path(path, args.split)
+    cache = load(args.dir)
+    columns = args.columns or cache.simulated_columns()
+    _, test_ids = split_sides(args.split)
+    if not test_ids:
+        print(f"split {args.split!r} has no test tasks", file=sys.stderr)
+        return 2
+    obs = observations(args.dir)
+    report = {"split": args.split, "weights": str(path), "columns": columns,
+              "model": evaluate_model(expert.model, obs, cache, test_ids, columns).to_dict(),
+              "random": evaluate_random(cache, test_ids, columns).to_dict(),
+              "oracle": evaluate_oracle(cache, test_ids, columns).to_dict()}
+    if args.rank_size:
+        report["ranked"] = evaluate_ranked(expert.model, obs, cache, test_ids, args.rank_size, args.jobs,
+                                           args.dir).to_dict()
+    if args.mc_tasks:
+        report["mc_agreement"] = mc_agreement(expert, test_ids[:: max(1, len(test_ids) // args.mc_tasks)][:args.mc_tasks],
+                                              args.mc_per_task, args.mc_k)
+    print(json.dumps(report))
+    return 0
