@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import asyncio
 from pathlib import Path
+from types import SimpleNamespace
 
 import pytest
 from client_fakes import PNG_1X1, StubService
@@ -50,3 +51,34 @@ def test_build_writes_parquet_and_hf_dataset(tmp_path: Path) -> None:
     loaded = datasets.load_from_disk(str(tmp_path / "trl" / "cross1"))
     assert loaded["task_id"] == StubService.TASKS and loaded[0]["image"].size == (1, 1)
     assert (tmp_path / "manifest-phyre-cross1.json").exists()
+
+
+def test_verl_rl_dataset_reads_the_parquet(tmp_path: Path) -> None:
+    """verl's RLHFDataset loads the parquet: one image part, the text, the task id (where verl installs)."""
+    pytest.importorskip("verl")
+    from omegaconf import OmegaConf
+    from verl.utils.dataset.rl_dataset import RLHFDataset
+
+    with StubService() as server:
+
+        async def main():
+            async with AsyncClient(server.url) as client:
+                return await build_dataset(client, "phyre", "cross1", tmp_path, formats=("verl",))
+
+        asyncio.run(main())
+    config = OmegaConf.create({"filter_overlong_prompts": False, "cache_dir": str(tmp_path / "cache")})
+    # RLHFDataset only checks that a processor exists before building messages (rl_dataset.py:323); the
+    # processor itself is used for length filtering (off here) and by the rollout, not in __getitem__.
+    no_hub_processor = SimpleNamespace()
+    dataset = RLHFDataset(
+        data_files=[str(tmp_path / "verl" / "cross1.parquet")],
+        tokenizer=None,
+        config=config,
+        processor=no_hub_processor,
+    )
+    row = dataset[1]
+    content = row["raw_prompt"][0]["content"]
+    assert [part["type"] for part in content] == ["image", "text"] and "00000:001" in content[1]["text"]
+    assert content[0]["image"].size == (1, 1)
+    assert row["extra_info"]["task_id"] == "00000:001" and row["reward_model"]["ground_truth"] == "00000:001"
+    assert row["data_source"] == "vaora/phyre"

@@ -107,6 +107,7 @@ def _write_verl(rows: Sequence[Row], path: Path) -> None:
 def _write_trl(rows: Sequence[Row], path: Path) -> None:
     try:
         import datasets
+        import PIL  # noqa: F401 - datasets.Image() encodes with it
     except ImportError as exc:
         raise MissingExtraError(
             "the TRL dataset needs `datasets`: pip install 'vaora-client[datasets]'"
