@@ -83,6 +83,27 @@ def test_paper_vtools_example() -> None:
     assert b.gated == pytest.approx(0.9 * (1 + 0.3 * (1 + SOFT1) + 1.0))
 
 
+def test_docs_worked_example_2() -> None:
+    text = (TRACES / "phyre.txt").read_text()
+    text = text.replace(JAR, "[BLUE JAR] is at [TOP-RIGHT] [140, 60] with size [40]\n" + JAR
+                        + "\n[RED BALL] is at [TOP] [51, 39] with size [46]")
+    text = text.replace("to push it towards [RIGHT].", "to push it towards [RIGHT].\n"
+                        "The chain actions cause the [GREEN BALL] to move [LEFT] at point [71, 94].")
+    text = text.replace(REL, "[RED BALL] is located at the [LEFT] of the [GREEN BALL].\n"
+                        "[RED BALL] is located at the [TOP] of the [BLACK BAR].\n"
+                        "[RED BALL] is located at the [TOP] of the [BLUE JAR].")
+    b = score(text, _outcome())
+    jar = _g(SOFT1, 11, -10, -8)
+    assert [v.reason for v in b.details.scene] == ["matched", "matched", "matched", "duplicate", "nonexistent"]
+    assert [v.reason for v in b.details.collision] == ["matched", "wrong_direction"]
+    assert [v.reason for v in b.details.placement] == ["matched", "matched", "matched", "over_limit"]
+    assert b.grounding == pytest.approx(0.2 * (_g(1, 15, 2, 0) + 1 + jar) - 0.2, abs=1e-9)
+    assert b.grounding == pytest.approx(0.357424, abs=1e-6)
+    assert b.collision == pytest.approx(0.5, abs=1e-9)
+    assert b.placement == pytest.approx(0.3 * (2 + SOFT1) - 0.1, abs=1e-9)
+    assert (b.gated, b.score) == pytest.approx((1.820965, 2.178390), abs=1e-6)
+
+
 GROUNDING = [
     (GREEN, 0.2 * 1, "one exact line"),
     (f"{GREEN}\n{JAR}", 0.4, "two exact lines"),

@@ -7,7 +7,7 @@ from typing import Any
 
 from service.vaora.config import REWARD_VERSION
 
-# Verdict reasons (docs/reward.md lists what each means).
+# Verdict reasons: issue 3 "details: a verdict per line with a reason code"; docs/reward.md defines each.
 MATCHED = "matched"
 UNPARSED = "unparsed"
 OUT_OF_RANGE = "out_of_range"
@@ -18,6 +18,7 @@ NO_EVENT = "no_event"
 WRONG_TARGET = "wrong_target"
 WRONG_DIRECTION = "wrong_direction"
 NO_ACTION = "no_action"
+
 
 @dataclass(frozen=True, slots=True)
 class Verdict:
