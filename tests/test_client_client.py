@@ -218,7 +218,12 @@ def test_mock_transport_outer_edge_decoding() -> None:
     def handler(request: httpx.Request) -> httpx.Response:
         if request.url.path == "/reward":
             return httpx.Response(
-                200, json=[{"breakdown": {"gated": 1, "grounding": 0.5}}, {"error": "boom"}]
+                200,
+                json=[
+                    {"breakdown": {"gated": 1, "grounding": 0.5}},
+                    {"error": "boom"},
+                    {"code": "worker_crashed", "field": "items.2", "message": "worker died", "status": 503},
+                ],
             )
         if request.url.path == "/simulate":
             return httpx.Response(200, json={"outcome": {"action_status": "NOT_SOLVED"}})
@@ -227,10 +232,9 @@ def test_mock_transport_outer_edge_decoding() -> None:
         return httpx.Response(200, text="plain prompt", headers={"content-type": "text/plain"})
 
     with vc.Client("http://vaora.test", transport=httpx.MockTransport(handler)) as client:
-        first, second = client.reward_batch(
-            [vc.RewardItem("phyre", "a", "x"), vc.RewardItem("phyre", "b", "y")]
-        )
+        first, second, third = client.reward_batch([vc.RewardItem("phyre", t, "x") for t in "abc"])
         assert first.score == 1.5 and isinstance(second, vc.ItemError) and second.message == "boom"
+        assert isinstance(third, vc.ItemError) and (third.code, third.field) == ("worker_crashed", "items.2")
         assert client.simulate("phyre", "a", [1, 2, 3]).status == "NOT_SOLVED"
         assert client.tasks("phyre") == ["a", "b"]
         assert client.prompt("phyre", "a").text == "plain prompt"

@@ -36,6 +36,8 @@ BODY_EXCERPT_CHARS = 2000  # kept on HTTPStatusError.body; bounded so a 50 MB er
 LIST_KEYS = ("results", "items", "outputs")  # batch envelopes, first match wins
 ID_LIST_KEYS = ("task_ids", "tasks", "ids", "results", "items")  # /tasks envelopes
 BREAKDOWN_KEYS = ("breakdown", "reward", "result")  # a breakdown nested under one of these is unwrapped
+# Keys that make an object a result, never a bare `{"code", "message"}` error object.
+RESULT_MARKERS = frozenset({"gated", "score", "action_status", "p_success", "outcome", "objects", "task_ids"})
 STATUS_ERRORS: dict[int, type[HTTPStatusError]] = {
     400: BadRequestError,
     404: NotFoundError,
@@ -119,9 +121,16 @@ def payload(response: httpx.Response, context: RequestContext) -> Any:
 
 
 def item_error(obj: Any, *, index: int, item_id: str, context: RequestContext) -> ItemError | None:
-    """The item's error when `obj` is one (`{"error": ...}` with no result), else None."""
-    if not isinstance(obj, Mapping) or obj.get("error") in (None, "", {}):
+    """The item's error when `obj` is one, else None.
+
+    An error is `{"error": {...} | "text"}`, or a bare `{"code", "message", ...}` with no result fields.
+    """
+    if not isinstance(obj, Mapping):
         return None
+    if obj.get("error") in (None, "", {}):
+        if not ("code" in obj and "message" in obj and not RESULT_MARKERS & obj.keys()):
+            return None
+        obj = {"error": obj}
     code, message, field = _error_fields(obj)
     return ItemError(
         message or "item failed", index=index, code=code, field=field, item_id=item_id, context=context
