@@ -7,7 +7,8 @@ Actions: random valid actions (PHYRE's in-scene and occlusion checks) on random 
 templates, fixed seed, full semantics (up to 1000 steps, 180-step success rule, outcome extraction).
 The reference runs `ActionSimulator.simulate_action(need_images=False)` on the same actions when a
 Python 3.9 with the phyre wheel is given (the wheel's simulator is built for 3.9 only).
-Prints one JSON line with min and median seconds of the repeats and rollouts/s.
+Times are CPU seconds of the process (time.process_time), so other load on the machine does not
+count against either side. Prints one JSON line with min and median of the repeats and rollouts/s.
 """
 
 from __future__ import annotations
@@ -41,10 +42,10 @@ simulator = phyre.initialize_simulator(tasks, 'ball')
 index = {t: i for i, t in enumerate(simulator.task_ids)}
 print('ready', flush=True)
 for _ in sys.stdin:
-    start = time.perf_counter()
+    start = time.process_time()
     for task, action in items:
         simulator.simulate_action(index[task], action, need_images=False, need_featurized_objects=False)
-    print(time.perf_counter() - start, flush=True)
+    print(time.process_time() - start, flush=True)
 """
 
 
@@ -68,10 +69,10 @@ def time_ours(items: list[tuple[str, list[float]]], repeats: int) -> list[float]
     """Seconds per pass over `items`, each rollout with its Outcome extracted."""
     times = []
     for _ in range(repeats):
-        start = time.perf_counter()
+        start = time.process_time()
         for task, action in items:
             outcome_of(run(task, action, "normalized"))
-        times.append(time.perf_counter() - start)
+        times.append(time.process_time() - start)
     return times
 
 
@@ -104,8 +105,9 @@ def main() -> None:
     parser.add_argument("--reference-python", default=None)
     args = parser.parse_args()
     items = sample_actions(args.per_template)
-    for task, action in items[:50]:  # warm caches (scene loading) outside the timed passes
-        run(task, action, "normalized")
+    # Per-task caches (scene, Box2D definitions, geometry, objects) are filled before timing, as the
+    # reference has its tasks loaded by initialize_simulator before its timed passes.
+    time_ours(items, 1)
     reference = Reference(args.reference_python, items) if args.reference_python else None
     ours, ref = [], []
     for _ in range(args.repeats):  # alternate passes: both see the same load

@@ -28,7 +28,8 @@ VELOCITY_ITERATIONS = 15  # `task_utils.h:26`
 POSITION_ITERATIONS = 20  # `task_utils.h:27`
 STEPS_FOR_SOLUTION = 3 * 60  # kStepsForSolution, `task_utils.h:33`
 BALL_TOUCHING_THRESHOLD = 0.1 / 6.0  # metres, `src/simulator/task_validation.cpp:25`
-# How often to look whether every dynamic body sleeps (any value gives the same outcome).
+# How often to look whether every dynamic body sleeps (any multiple of CHAIN_EVERY gives the
+# same outcome).
 SLEEP_CHECK_EVERY = 16
 # The chain event is the goal body's first change of motion once the action body has touched
 # something: sampled every CHAIN_EVERY steps, a velocity change that departs from the previous
@@ -107,6 +108,7 @@ class _NewContacts(Box2D.b2ContactFilter):
         self.goal = goal
         self.action_index = action_index
         self.walls = walls
+        self.created = False  # any flag below was raised since the loop last looked
         self.goal_pair = False
         self.action_any = False
         self.action_body: dict[int, tuple] = {}  # non-wall index -> velocities when created
@@ -115,9 +117,9 @@ class _NewContacts(Box2D.b2ContactFilter):
         a, b = fixture_a.body, fixture_b.body
         ia, ib = a.userData, b.userData
         if (ia, ib) == self.goal or (ib, ia) == self.goal:
-            self.goal_pair = True
+            self.goal_pair = self.created = True
         if self.action_index in (ia, ib):
-            self.action_any = True
+            self.action_any = self.created = True
             other, ball = (b, a) if ia == self.action_index else (a, b)
             index = other.userData
             if index not in self.walls and index not in self.action_body:
@@ -196,24 +198,33 @@ class Box2DEngine:
         solved_count = 0
         solved = False
         holds = False
-        goal_watch = False
         first_contact: tuple[int, ...] = ()
         first_contact_step: int | None = None
         first_collision: Collision | None = None
         chain: Motion | None = None
         last_v, last_w, last_dv, last_dw = (0.0, 0.0), 0.0, (0.0, 0.0), 0.0
         world_step = world.Step  # bound once: the loop below is the hot path
+        goal_watch = ball_watch = False
         step = 0
         while step < max_steps:
-            if first_collision is None and new.action_body:
+            if ball_watch and first_collision is None and new.action_body:
                 # Refresh "before" velocities of bodies the ball may hit on this step.
                 for index in new.action_body:
                     new.action_body[index] = _velocities(bodies[index], ball)
             world_step(TIME_STEP, VELOCITY_ITERATIONS, POSITION_ITERATIONS)
+            if new.created:
+                new.created = False
+                goal_watch = goal_watch or new.goal_pair
+                ball_watch = ball_watch or new.action_any
+                new.goal_pair = new.action_any = False
+            if not (goal_watch or ball_watch or frame_every) and step % CHAIN_EVERY:
+                # Nothing to look at on this step: no contact of interest exists.
+                solved_count = 0
+                step += 1
+                continue
 
             # The goal relation: only a pair with a contact can be touching.
-            if new.goal_pair:
-                new.goal_pair, goal_watch = False, True
+            holds = False
             if goal_watch:
                 exists, touching, _ = _touching_with(body1, goal[1])
                 goal_watch = exists
@@ -222,20 +233,19 @@ class Box2DEngine:
                     holds = exists and math.hypot(p[0] - q[0], p[1] - q[1]) < two_balls
                 else:
                     holds = touching
-            else:
-                holds = False
 
             # The action body's first touch of anything, and of a non-wall body.
-            if new.action_any and (first_contact_step is None or (first_collision is None and new.action_body)):
+            if ball_watch:
                 exists, touching = _touching_all(ball)
-                if not exists:
-                    new.action_any = False
                 if touching and first_contact_step is None:
                     first_contact, first_contact_step = tuple(sorted({i for i, _ in touching})), step
-                if first_collision is None:
+                if first_collision is None and new.action_body:
                     first_collision = _first_collision(step, touching, new.action_body, bodies, ball)
                     if first_collision is None:
                         _forget_gone(new.action_body, ball)
+                ball_watch = exists and (
+                    first_contact_step is None or (first_collision is None and bool(new.action_body))
+                )
 
             if chain is None and step % CHAIN_EVERY == 0:
                 v, w = body1.linearVelocity, body1.angularVelocity
