@@ -25,10 +25,12 @@ TOOL_DENSITY = 1.0  # js_contexts.py:320 addTool: density 1
 TOOL_FRICTION = 0.5  # constants.py / level defaults: the tool takes the world's default friction
 TOOL_ELASTICITY = 0.5  # constants.py / level defaults: and default elasticity
 MOVE_EPS = 0.5  # world units a goal body must leave its start pose by to count as moving (chain)
-# Chipmunk 7 clips contact edges in counter-clockwise order where Chipmunk 6 lists penetrating
-# vertices in clockwise order; the sequential solver's result depends on that order, so the world
-# is simulated mirrored (x -> width - x), which makes the two orders agree (fidelity_vtools.py).
-MIRROR = True
+# Chipmunk 7 clips contact edges in counter-clockwise order where Chipmunk-JS 6.1 lists penetrating
+# vertices in clockwise order, and the sequential solver's result depends on that order (a flat
+# landing gets a sideways kick of opposite sign). Simulating the mirrored world (x -> width - x)
+# flips Chipmunk 7's order; on the dev set it moved agreement 0.9589 -> 0.9559 and successes
+# 0.9005 -> 0.9092, better on SeeSaw/Basic/Unbox, worse on Gap/Shafts/Falling: kept off.
+MIRROR = False
 
 CT_SOLID, CT_GOAL_OBJECT, CT_REGION, CT_ACTION = 1, 2, 3, 4
 
