@@ -20,6 +20,7 @@ VaoraError                   every error the client raises; `.context` says whic
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 __all__ = [
     "BadRequestError",
@@ -80,11 +81,12 @@ class VaoraError(Exception):
     def __str__(self) -> str:
         return self.message if self.context is None else f"{self.message} ({self.context})"
 
-    def __reduce__(self):  # keyword-only constructors need this to pickle (errors cross process pools)
+    def __reduce__(self) -> tuple[Any, ...]:
+        # Keyword-only constructors need this to pickle (errors cross process pools).
         return (_rebuild, (type(self), self.__dict__))
 
 
-def _rebuild(cls: type[VaoraError], state: dict) -> VaoraError:
+def _rebuild(cls: type[VaoraError], state: dict[str, Any]) -> VaoraError:
     error = cls.__new__(cls)
     Exception.__init__(error, state.get("message", ""))
     error.__dict__.update(state)
@@ -147,7 +149,7 @@ class PayloadTooLargeError(HTTPStatusError):
 class RateLimitedError(HTTPStatusError):
     """429 on every attempt. `retry_after` is the server's last hint, in seconds."""
 
-    def __init__(self, message: str, *, retry_after: float | None = None, **kwargs) -> None:
+    def __init__(self, message: str, *, retry_after: float | None = None, **kwargs: Any) -> None:
         super().__init__(message, **kwargs)
         self.retry_after = retry_after
 
