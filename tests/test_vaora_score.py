@@ -200,8 +200,9 @@ PLACEMENT = [
     ("[RED BALL] is located at the [TOP-LEFT] of the [PURPLE BAR].", 0.0, "nonexistent (0 - 0.1 clamps)"),
     (f"{WHOLE}\n{REL}\n[RED BALL] is located at the [TOP] of the [BLUE JAR].", 0.3 * (2 + SOFT1),
      "(51, 39) is left of and above the jar's bbox [105, 46, 153, 94]: TOP-LEFT, one cell from TOP"),
-    (f"{WHOLE}\n{WHOLE}", 0.3 - 0.1, "whole scene named twice: duplicate"),
-    (f"{WHOLE}\n{REL}\n{REL}\n{REL}", 0.6 - 0.1 - 0.1, "a third and fourth: one duplicate, one over the limit"),
+    (f"{WHOLE}\n{WHOLE}", 0.6, "a repeated line scores again (the line limit bounds repeats)"),
+    (f"{WHOLE}\n{REL}\n{REL}\n{REL}", 0.9 - 0.1, "fourth line over the limit"),
+    ("\n".join([WHOLE] * 9), _clamp(0.9 - 0.6), "lines 4-9 over the limit"),
 ]
 
 
@@ -218,6 +219,8 @@ def test_placement_best_scoring_same_named_object() -> None:
     two = f"{line}\n[RED BALL] is located at the [TOP] of the [BLACK BAR]."
     b2 = score(_completion(placement=two), _outcome())
     assert [v.match for v in b2.details.placement] == [3, 0] and b2.placement == pytest.approx(0.6)
+    same = f"{line}\n{line}"  # each line takes its own best-scoring object (issue 3)
+    assert [v.match for v in score(_completion(placement=same), _outcome()).details.placement] == [3, 3]
 
 
 def test_placement_is_zero_without_an_executed_action() -> None:
@@ -279,7 +282,8 @@ def test_non_finite_outcome_is_rejected() -> None:
 # ---- reward-hacking probes: each scores no higher than the honest answer ------------------------------
 
 HONEST = _completion(scene=f"[BLACK BAR] is at [LEFT] [64, 110] with size [128]\n{GREEN}\n{JAR}",
-                     causal=f"{HIT}\n{CHAIN}", placement=f"{WHOLE}\n{REL}")
+                     causal=f"{HIT}\n{CHAIN}",
+                     placement=f"{WHOLE}\n{REL}\n[RED BALL] is located at the [TOP-LEFT] of the [BLUE JAR].")
 NAMES = ["BLACK BAR", "GREEN BALL", "BLUE JAR", "PURPLE BAR", "GRAY BALL", "BLUE BALL"]
 LABELS = ["TOP-LEFT", "TOP", "TOP-RIGHT", "LEFT", "CENTER", "RIGHT", "BOTTOM-LEFT", "BOTTOM", "BOTTOM-RIGHT"]
 VERBS_TAILS = ([(v, " to push it towards [RIGHT]") for v in ("DEFLECTED", "COLLIDE WITH", "BLOCKED", "STOPPED",
@@ -325,7 +329,7 @@ def test_reward_hacking_probe_scores_no_higher_than_honest(name: str) -> None:
 
 def test_honest_answer_is_near_perfect() -> None:
     b = score(HONEST, _outcome())
-    assert (b.grounding, b.collision, b.placement) == pytest.approx((0.6, 1.0, 0.6))
+    assert (b.grounding, b.collision, b.placement) == pytest.approx((0.6, 1.0, 0.9))
 
 
 # ---- trainer scorers ------------------------------------------------------------------------------------

@@ -196,49 +196,36 @@ def _placement(
 ) -> tuple[float, tuple[Verdict, ...]]:
     """r_P (paper eq. 5): r_P = clamp(w_p * sum_i soft(label_i, true_i) - w_p p_p * n_bad, 0, 1); range [0, 1].
 
-    true_i = scene_label(action centre) for WHOLE SCENE, else relative_label(action centre, bbox) of an
-    object of that name; several lines naming one object name are assigned to distinct objects of it
-    with the best total score (one line: the best-scoring object). r_P = 0 when no action was executed
-    (no action, or INVALID). Bad lines: `unparsed`, `nonexistent` (REF not in the scene), `duplicate`
-    (more lines naming a REF than it has objects; WHOLE SCENE once), `over_limit` (line
-    `max_placement_lines + 1` on).
+    true_i = scene_label(action centre) for WHOLE SCENE, else relative_label(action centre, bbox) of the
+    best-scoring object of that name (issue 3). r_P = 0 when no action was executed (no action, or
+    INVALID). Bad lines: `unparsed`, `nonexistent` (REF not in the scene), `over_limit` (line
+    `max_placement_lines + 1` on); the line limit is what bounds repeated or candidate lines.
     """
     action = outcome.action
     executed = action is not None and outcome.status is not SimulationStatus.INVALID
-    verdicts: list[Verdict | None] = [None] * len(lines)
-    eligible: dict[str, list[int]] = {}
+    verdicts: list[Verdict] = []
     for k, line in enumerate(lines):
         claim = line.claim
         if k >= config.max_placement_lines:
-            verdicts[k] = Verdict(line.index, line.text, OVER_LIMIT, 0.0, None)
+            verdicts.append(Verdict(line.index, line.text, OVER_LIMIT, 0.0, None))
         elif claim is None:
-            verdicts[k] = Verdict(line.index, line.text, UNPARSED, 0.0, None)
+            verdicts.append(Verdict(line.index, line.text, UNPARSED, 0.0, None))
         elif claim.reference != WHOLE_SCENE and claim.reference not in by_name:
-            verdicts[k] = Verdict(line.index, line.text, NONEXISTENT, 0.0, None)
-        elif len(eligible.setdefault(claim.reference, [])) >= len(by_name.get(claim.reference, (None,))):
-            verdicts[k] = Verdict(line.index, line.text, DUPLICATE, 0.0, None)
+            verdicts.append(Verdict(line.index, line.text, NONEXISTENT, 0.0, None))
+        elif not executed:
+            verdicts.append(Verdict(line.index, line.text, NO_ACTION, 0.0, None))
+        elif claim.reference == WHOLE_SCENE:
+            s = soft(claim.label, scene_label(action.x, action.y))  # type: ignore[union-attr]
+            verdicts.append(Verdict(line.index, line.text, MATCHED, s, None))
         else:
-            eligible[claim.reference].append(k)
+            best, best_score = -1, -1.0
+            for j in by_name[claim.reference]:
+                s = soft(claim.label, relative_label(action.x, action.y, outcome.objects[j].bbox))  # type: ignore[union-attr]
+                if s > best_score:
+                    best, best_score = j, s
+            verdicts.append(Verdict(line.index, line.text, MATCHED, best_score, best))
     if not executed:
-        for rows in eligible.values():
-            for k in rows:
-                verdicts[k] = Verdict(lines[k].index, lines[k].text, NO_ACTION, 0.0, None)
-        return 0.0, tuple(verdicts)  # type: ignore[arg-type]
-    ax, ay = action.x, action.y  # type: ignore[union-attr]
-    for ref, rows in eligible.items():
-        if not rows:
-            continue
-        if ref == WHOLE_SCENE:
-            k = rows[0]
-            s = soft(lines[k].claim.label, scene_label(ax, ay))  # type: ignore[union-attr]
-            verdicts[k] = Verdict(lines[k].index, lines[k].text, MATCHED, s, None)
-            continue
-        columns = by_name[ref]
-        truths = [relative_label(ax, ay, outcome.objects[j].bbox) for j in columns]
-        scores = [[soft(lines[k].claim.label, t) for t in truths] for k in rows]  # type: ignore[union-attr]
-        for row, col in enumerate(min_cost_assignment([[1.0 - s for s in r] for r in scores])):
-            k = rows[row]
-            verdicts[k] = Verdict(lines[k].index, lines[k].text, MATCHED, scores[row][col], columns[col])
+        return 0.0, tuple(verdicts)
     return _weighted(verdicts, config.w_placement, config.p_placement)
 
 
