@@ -91,7 +91,7 @@ def test_outcome_fields(env: VToolsEnvironment) -> None:
     assert action.subject == "ACTION" and action.target == "GREEN BALL" and action.direction == "RIGHT"
     assert chain.subject == "CHAIN" and chain.target == "GREEN BALL"
     assert out.first_contact_index == action.target_index
-    assert out.placements[-1].reference == "WHOLE SCENE" and out.placements[-1].label == "LEFT"
+    assert out.placements[-1].reference == "WHOLE SCENE" and out.placements[-1].label == "TOP-LEFT"
     assert {p.reference for p in out.placements[:-1]} == {o.name for o in out.objects}
     assert out.to_dict()["action"]["tool"] == "obj1"
 
