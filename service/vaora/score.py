@@ -112,30 +112,35 @@ def _grounding(
     `unparsed`, `out_of_range` (a number outside [0, 256]), `nonexistent` (name not in the scene),
     `duplicate` (more lines of a name than objects of it).
     """
-    verdicts: list[Verdict | None] = [None] * len(lines)
-    eligible: dict[str, list[int]] = {}
+    verdicts: list[Verdict | None] = []
+    taken: dict[str, int] = {}  # eligible lines so far, per name
+    shared: dict[str, list[int]] = {}  # eligible lines of names that several objects share
     for k, line in enumerate(lines):
         claim = line.claim
+        columns = None if claim is None else by_name.get(claim.name)
         if claim is None:
-            verdicts[k] = Verdict(line.index, line.text, UNPARSED, 0.0, None)
+            reason = UNPARSED
         elif not (SCENE_VALUE_MIN <= claim.x <= SCENE_VALUE_MAX and SCENE_VALUE_MIN <= claim.y <= SCENE_VALUE_MAX
                   and SCENE_VALUE_MIN <= claim.size <= SCENE_VALUE_MAX):
-            verdicts[k] = Verdict(line.index, line.text, OUT_OF_RANGE, 0.0, None)
-        elif claim.name not in by_name:
-            verdicts[k] = Verdict(line.index, line.text, NONEXISTENT, 0.0, None)
-        elif len(eligible.setdefault(claim.name, [])) >= len(by_name[claim.name]):
-            verdicts[k] = Verdict(line.index, line.text, DUPLICATE, 0.0, None)
+            reason = OUT_OF_RANGE
+        elif columns is None:
+            reason = NONEXISTENT
+        elif taken.get(claim.name, 0) >= len(columns):
+            reason = DUPLICATE
         else:
-            eligible[claim.name].append(k)
-    for name, rows in eligible.items():
+            taken[claim.name] = taken.get(claim.name, 0) + 1
+            if len(columns) == 1:
+                verdicts.append(_scene_verdict(line, objects, columns[0], _scene_distance(claim, objects[columns[0]])))
+            else:
+                shared.setdefault(claim.name, []).append(k)
+                verdicts.append(None)
+            continue
+        verdicts.append(Verdict(line.index, line.text, reason, 0.0, None))
+    for name, rows in shared.items():
         columns = by_name[name]
         distances = [[_scene_distance(lines[k].claim, objects[j]) for j in columns] for k in rows]  # type: ignore[arg-type]
-        for row, col in enumerate(min_cost_assignment(distances) if len(columns) > 1 else (0,) * len(rows)):
-            k, obj = rows[row], objects[columns[col]]
-            claim = lines[k].claim
-            s = 0.5 * soft(claim.label, scene_label(obj.x, obj.y)) + 0.5 * max(
-                0.0, 1.0 - distances[row][col] / GROUNDING_NORM)
-            verdicts[k] = Verdict(lines[k].index, lines[k].text, MATCHED, s, columns[col])
+        for row, col in enumerate(min_cost_assignment(distances)):
+            verdicts[rows[row]] = _scene_verdict(lines[rows[row]], objects, columns[col], distances[row][col])
     return _weighted(verdicts, config.w_grounding, config.p_grounding)
 
 
@@ -292,6 +297,14 @@ def _weighted(verdicts: Sequence[Verdict | None], weight: float, penalty: float)
 
 def _clamp(value: float) -> float:
     return 0.0 if value <= 0.0 else (1.0 if value >= 1.0 else value)
+
+
+def _scene_verdict(line: Line[SceneClaim], objects: Sequence[SceneObject], j: int, distance: float) -> Verdict:
+    """A matched scene line: s = 1/2 soft(label, scene label) + 1/2 max(0, 1 - distance / (256 sqrt 3))."""
+    obj = objects[j]
+    s = 0.5 * soft(line.claim.label, scene_label(obj.x, obj.y)) + 0.5 * max(  # type: ignore[union-attr]
+        0.0, 1.0 - distance / GROUNDING_NORM)
+    return Verdict(line.index, line.text, MATCHED, s, j)
 
 
 def _scene_distance(claim: SceneClaim, obj: SceneObject) -> float:
