@@ -5,8 +5,8 @@ Usage: python benchmarks/reward_speed.py [--n 2000] [--repeats 7]
 Prints one JSON line: completions/s from the min and the median of the repeats (wall clock, and CPU
 time of this process, which a busy shared machine does not inflate), for parse + score and for parse
 alone, beside a reference (one tag regex pass over the same texts, the floor any parser pays), with
-the completion sizes, the 1-minute load average, machine, Python version, reward version and commit. Fixed seed, public
-API only; the issue's target is >= 10,000 completions/s/core.
+the completion sizes, the 1-minute load average, machine, Python version, reward version and commit.
+Fixed seed, public API only; the issue's target is >= 10,000 completions/s/core.
 """
 
 from __future__ import annotations
@@ -49,7 +49,8 @@ def completions(n: int, rng: random.Random) -> list[tuple[str, Outcome]]:
     out = []
     for k in range(n):
         text, outcome = pairs[k % 2]
-        text = _NUMBER.sub(lambda m: f"[{int(m[1]) + rng.randint(-9, 9)}, {int(m[2]) + rng.randint(-9, 9)}]", text)
+        text = _NUMBER.sub(lambda m: f"[{int(m[1]) + rng.randint(-9, 9)}, {int(m[2]) + rng.randint(-9, 9)}]",
+                           text)
         text = _SCENE_LABEL.sub(lambda m: f"is at [{rng.choice(LABELS)}]", text, count=1)
         if rng.random() < 0.2:
             text = text.replace("</scene_answer>", "[PINK BALL] is at the left, roughly\n</scene_answer>")

@@ -30,7 +30,8 @@ def min_cost_assignment(cost: list[list[float]]) -> list[int]:
         return []
     m = len(cost[0])
     if n > m or any(len(row) != m for row in cost):
-        raise ValueError(f"need an n x m cost matrix with n <= m, got {n} rows of lengths {[len(r) for r in cost]}")
+        lengths = [len(r) for r in cost]
+        raise ValueError(f"need an n x m cost matrix with n <= m, got {n} rows of lengths {lengths}")
     if n == 1:
         row = [c if math.isfinite(c) else _BIG for c in cost[0]]
         return [0] if m == 1 else [min(range(m), key=row.__getitem__)]

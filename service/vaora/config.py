@@ -8,7 +8,7 @@ from dataclasses import dataclass
 # Bump when any rule, weight, penalty or limit changes (STYLE.md "service/vaora/").
 REWARD_VERSION = "vaora-reward/1.0"
 
-# Action bounds of the prompt: paper Appendix "Prompts" (PHYRE and Virtual-Tool), "x in [0, 255] ... r in [2, 32]".
+# Action bounds of the prompt: paper Appendix "Prompts" (PHYRE and Virtual-Tool).
 ACTION_XY_MIN = 0.0  # paper Appendix "Prompts": x, y in [0, 255]
 ACTION_XY_MAX = 255.0  # paper Appendix "Prompts": x, y in [0, 255]
 ACTION_R_MIN = 2.0  # paper Appendix "Prompts": r in [2, 32]
@@ -61,7 +61,8 @@ class RewardConfig:
             ValueError: a weight or penalty that is negative or not finite, or a limit below 0 (1 for
                 the completion length).
         """
-        for name in ("w_grounding", "w_collision", "w_placement", "p_grounding", "p_collision", "p_placement"):
+        weights = ("w_grounding", "w_collision", "w_placement", "p_grounding", "p_collision", "p_placement")
+        for name in weights:
             value = getattr(self, name)
             if not isinstance(value, (int, float)) or not math.isfinite(value) or value < 0:
                 raise ValueError(f"RewardConfig.{name} must be a finite number >= 0, got {value!r}")
@@ -69,7 +70,8 @@ class RewardConfig:
             if not isinstance(getattr(self, name), int) or getattr(self, name) < 0:
                 raise ValueError(f"RewardConfig.{name} must be an int >= 0, got {getattr(self, name)!r}")
         if not isinstance(self.max_completion_chars, int) or self.max_completion_chars < 1:
-            raise ValueError(f"RewardConfig.max_completion_chars must be an int >= 1, got {self.max_completion_chars!r}")
+            raise ValueError(
+                f"RewardConfig.max_completion_chars must be an int >= 1, got {self.max_completion_chars!r}")
 
 
 DEFAULT_CONFIG = RewardConfig()

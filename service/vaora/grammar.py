@@ -306,7 +306,7 @@ def _collision_tokens(line: str) -> CollisionClaim | None:
 def _chain(toks: list[str]) -> CollisionClaim | None:
     """`The chain actions cause the [GREEN X] to move [DIR|ROT] / to be [STOPPED...] at point [x, y]`."""
     i = _skip(toks, 0, "THE")
-    if toks[i:i + 1] != ["CHAIN"] or i + 1 >= len(toks) or toks[i + 1] not in ("ACTION", "ACTIONS", "REACTION"):
+    if toks[i:i + 1] != ["CHAIN"] or toks[i + 1:i + 2] not in (["ACTION"], ["ACTIONS"], ["REACTION"]):
         return None
     i = _skip(toks, i + 2, "WILL")
     if i >= len(toks) or toks[i] not in ("CAUSE", "CAUSES"):

@@ -111,7 +111,10 @@ def parse(completion: str, config: RewardConfig = DEFAULT_CONFIG) -> Reasoning:
         text = text[-config.max_completion_chars:]
     parts = _TAG.split(text)
     well_formed = _format_ok(parts)
-    blocks = {name: parts[4 * k + 2] for k, name in enumerate(SECTIONS)} if well_formed else _last_blocks(parts)
+    if well_formed:  # the seven blocks are parts 2, 6, 10, ...
+        blocks = {name: parts[4 * k + 2] for k, name in enumerate(SECTIONS)}
+    else:
+        blocks = _last_blocks(parts)
     action, action_error = _action(blocks.get("action"))
     return Reasoning(
         scene=_lines(blocks.get("scene_answer"), grammar.scene_claim),
@@ -136,7 +139,8 @@ def parse_action(completion: str, config: RewardConfig = DEFAULT_CONFIG) -> tupl
         and the gate p is 0 so there is nothing worth simulating.
     """
     text = completion if isinstance(completion, str) else ""
-    action, error = _action(_last_blocks(_TAG.split(text[-config.max_completion_chars:]), only="action").get("action"))
+    parts = _TAG.split(text[-config.max_completion_chars:])
+    action, error = _action(_last_blocks(parts, only="action").get("action"))
     return action if error is None else None
 
 

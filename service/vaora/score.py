@@ -30,15 +30,23 @@ from service.vaora.config import (
     SCENE_VALUE_MIN,
     RewardConfig,
 )
-from service.vaora.grammar import COLLIDE, COUNTER_CLOCKWISE, ROTATE, CollisionClaim, PlacementClaim, SceneClaim
+from service.vaora.grammar import (
+    COLLIDE,
+    COUNTER_CLOCKWISE,
+    ROTATE,
+    CollisionClaim,
+    PlacementClaim,
+    SceneClaim,
+)
 from service.vaora.labels import soft
 from service.vaora.parse import Line, Reasoning, parse
 from sim.labels import WHOLE_SCENE, relative_label, scene_label
 from sim.outcome import Event, Outcome, SceneObject, SimulationStatus
 
+# A COLLIDE claim without a direction fits an event pushed UP or DOWN (issue 3 "Collision r_C").
 _VERTICAL = frozenset({"UP", "DOWN"})
+# Event rotations as some callers spell them (issue 3: COUNTERCLOCKWISE = COUNTER-CLOCKWISE).
 _ROTATION_SPELLINGS = {"COUNTERCLOCKWISE": COUNTER_CLOCKWISE, "ANTICLOCKWISE": COUNTER_CLOCKWISE}
-
 
 
 def score(completion: str, outcome: Outcome, config: RewardConfig = DEFAULT_CONFIG) -> RewardBreakdown:
@@ -58,7 +66,9 @@ def score(completion: str, outcome: Outcome, config: RewardConfig = DEFAULT_CONF
     return score_reasoning(parse(completion, config), outcome, config)
 
 
-def score_reasoning(reasoning: Reasoning, outcome: Outcome, config: RewardConfig = DEFAULT_CONFIG) -> RewardBreakdown:
+def score_reasoning(
+    reasoning: Reasoning, outcome: Outcome, config: RewardConfig = DEFAULT_CONFIG
+) -> RewardBreakdown:
     """Score a parsed Reasoning: gated = p (1 + r_P + r_C), grounding = r_G, score = gated + grounding.
 
     Args:
@@ -78,8 +88,10 @@ def score_reasoning(reasoning: Reasoning, outcome: Outcome, config: RewardConfig
     r_p, placement_verdicts = _placement(reasoning.placements, outcome, by_name, config)
     p = gate(reasoning, outcome)
     gated = p * (1.0 + r_p + r_c)
-    action_verdict = reasoning.action_error or ("invalid" if outcome.status is SimulationStatus.INVALID else "ok")
-    details = Details(scene_verdicts, collision_verdicts, placement_verdicts, action_verdict, reasoning.truncated)
+    invalid = outcome.status is SimulationStatus.INVALID
+    action_verdict = reasoning.action_error or ("invalid" if invalid else "ok")
+    details = Details(scene_verdicts, collision_verdicts, placement_verdicts, action_verdict,
+                      reasoning.truncated)
     return RewardBreakdown(
         gated=gated, grounding=r_g, placement=r_p, collision=r_c, p_success=p,
         success=outcome.status is SimulationStatus.SOLVED, format_ok=reasoning.format_ok,
@@ -88,7 +100,7 @@ def score_reasoning(reasoning: Reasoning, outcome: Outcome, config: RewardConfig
 
 
 def gate(reasoning: Reasoning, outcome: Outcome) -> float:
-    """The gate p of the visual-action rewards (paper eq. 5): the expert's success probability.
+    """The gate p of the visual-action rewards (paper eq. 6, Sec. 3.3): the expert's success probability.
 
     p = clamp(outcome.p_success, 0, 1); p = 0 when the action is missing, unparsable or out of range
     (x, y in [0, 255], r in [2, 32]), when the simulator reported INVALID, or when p_success is unknown.
@@ -106,7 +118,8 @@ def _grounding(
 ) -> tuple[float, tuple[Verdict, ...]]:
     """r_G (paper eq. 3): r_G = clamp(w_g * sum_i s_i - w_g p_g * n_bad, 0, 1); range [0, 1].
 
-    s_i = 1/2 soft(label_i, scene_label(x, y)) + 1/2 max(0, 1 - ||(x_i - x, y_i - y, d_i - size)|| / (256 sqrt 3))
+    s_i = 1/2 soft(label_i, scene_label(x, y))
+          + 1/2 max(0, 1 - ||(x_i - x, y_i - y, d_i - size)|| / (256 sqrt 3))
     for a line matched to a scene object of its name. Among same-named objects the first k lines of the
     name (k = number of such objects) are assigned with the least total (x, y, size) distance. Bad lines:
     `unparsed`, `out_of_range` (a number outside [0, 256]), `nonexistent` (name not in the scene),
@@ -120,7 +133,8 @@ def _grounding(
         columns = None if claim is None else by_name.get(claim.name)
         if claim is None:
             reason = UNPARSED
-        elif not (SCENE_VALUE_MIN <= claim.x <= SCENE_VALUE_MAX and SCENE_VALUE_MIN <= claim.y <= SCENE_VALUE_MAX
+        elif not (SCENE_VALUE_MIN <= claim.x <= SCENE_VALUE_MAX
+                  and SCENE_VALUE_MIN <= claim.y <= SCENE_VALUE_MAX
                   and SCENE_VALUE_MIN <= claim.size <= SCENE_VALUE_MAX):
             reason = OUT_OF_RANGE
         elif columns is None:
@@ -130,7 +144,8 @@ def _grounding(
         else:
             taken[claim.name] = taken.get(claim.name, 0) + 1
             if len(columns) == 1:
-                verdicts.append(_scene_verdict(line, objects, columns[0], _scene_distance(claim, objects[columns[0]])))
+                distance = _scene_distance(claim, objects[columns[0]])
+                verdicts.append(_scene_verdict(line, objects, columns[0], distance))
             else:
                 shared.setdefault(claim.name, []).append(k)
                 verdicts.append(None)
@@ -138,7 +153,8 @@ def _grounding(
         verdicts.append(Verdict(line.index, line.text, reason, 0.0, None))
     for name, rows in shared.items():
         columns = by_name[name]
-        distances = [[_scene_distance(lines[k].claim, objects[j]) for j in columns] for k in rows]  # type: ignore[arg-type]
+        distances = [[_scene_distance(lines[k].claim, objects[j]) for j in columns]  # type: ignore[arg-type]
+                     for k in rows]
         for row, col in enumerate(min_cost_assignment(distances)):
             verdicts[rows[row]] = _scene_verdict(lines[rows[row]], objects, columns[col], distances[row][col])
     return _weighted(verdicts, config.w_grounding, config.p_grounding)
@@ -199,7 +215,7 @@ def _placement(
     lines: Sequence[Line[PlacementClaim]], outcome: Outcome, by_name: dict[str, list[int]],
     config: RewardConfig = DEFAULT_CONFIG,
 ) -> tuple[float, tuple[Verdict, ...]]:
-    """r_P (paper eq. 5): r_P = clamp(w_p * sum_i soft(label_i, true_i) - w_p p_p * n_bad, 0, 1); range [0, 1].
+    """r_P (paper eq. 5): r_P = clamp(w_p * sum_i soft(label_i, true_i) - w_p p_p * n_bad, 0, 1), in [0, 1].
 
     true_i = scene_label(action centre) for WHOLE SCENE, else relative_label(action centre, bbox) of the
     best-scoring object of that name (issue 3). r_P = 0 when no action was executed (no action, or
@@ -225,7 +241,8 @@ def _placement(
         else:
             best, best_score = -1, -1.0
             for j in by_name[claim.reference]:
-                s = soft(claim.label, relative_label(action.x, action.y, outcome.objects[j].bbox))  # type: ignore[union-attr]
+                true = relative_label(action.x, action.y, outcome.objects[j].bbox)  # type: ignore[union-attr]
+                s = soft(claim.label, true)
                 if s > best_score:
                     best, best_score = j, s
             verdicts.append(Verdict(line.index, line.text, MATCHED, best_score, best))
@@ -284,7 +301,9 @@ class GroundingReward(VaoraReward):
     component: ClassVar[str] = "grounding"
 
 
-def _weighted(verdicts: Sequence[Verdict | None], weight: float, penalty: float) -> tuple[float, tuple[Verdict, ...]]:
+def _weighted(
+    verdicts: Sequence[Verdict | None], weight: float, penalty: float
+) -> tuple[float, tuple[Verdict, ...]]:
     """clamp(w * sum(matched scores) - w * p * n_bad, 0, 1) and the verdicts."""
     total, bad = 0.0, 0
     for v in verdicts:
@@ -299,7 +318,9 @@ def _clamp(value: float) -> float:
     return 0.0 if value <= 0.0 else (1.0 if value >= 1.0 else value)
 
 
-def _scene_verdict(line: Line[SceneClaim], objects: Sequence[SceneObject], j: int, distance: float) -> Verdict:
+def _scene_verdict(
+    line: Line[SceneClaim], objects: Sequence[SceneObject], j: int, distance: float
+) -> Verdict:
     """A matched scene line: s = 1/2 soft(label, scene label) + 1/2 max(0, 1 - distance / (256 sqrt 3))."""
     obj = objects[j]
     s = 0.5 * soft(line.claim.label, scene_label(obj.x, obj.y)) + 0.5 * max(  # type: ignore[union-attr]
