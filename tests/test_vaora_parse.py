@@ -206,6 +206,12 @@ def test_normalize_label(text: str, expected: str | None) -> None:
 def test_soft(a: str, b: str, expected: float) -> None:
     assert soft(a, b) == pytest.approx(expected, abs=1e-12)
     assert soft(b, a) == pytest.approx(expected, abs=1e-12)
+    assert soft(a.lower().replace("-", " "), b.replace("-", "_")) == pytest.approx(expected, abs=1e-12)
+
+
+def test_soft_rejects_unknown_labels() -> None:
+    with pytest.raises(ValueError):
+        soft("NORTH", "TOP")
 
 
 # ---- sections, format, action ------------------------------------------------------------------------

@@ -154,7 +154,9 @@ def test_monotone_in_penalty_weights(body: str, field: str, p1: float, p2: float
 
 WORDS = st.sampled_from(["GREEN", "BALL", "RED", "OBJECT", "IS", "AT", "TO", "THE", "OF", "SHOULD", "CHAIN",
                          "WHOLE", "SCENE", "BAR", "JAR", "LOCATED", "SIZE", "WITH"])
-NAME = st.lists(WORDS, min_size=1, max_size=3).map(" ".join)
+NAME = st.lists(WORDS, min_size=1, max_size=3).flatmap(
+    lambda words: st.sampled_from([" ", "  "]).map(lambda sep: sep.join(words))).flatmap(
+    lambda name: st.sampled_from([name, name + " "]))
 NUM = st.one_of(st.integers(-300, 300).map(str), st.floats(0, 300, allow_nan=False).map(lambda f: f"{f:.2f}"))
 LABEL = st.sampled_from(["TOP-LEFT", "TOP", "top_left", "Centre", "LEFT", "BOTTOM RIGHT", "NOPE", "TOP-TOP"])
 VERB = st.sampled_from(["HIT", "PUSH", "BLOCK", "SUPPORT", "TILT", "COLLIDE WITH", "COLLIDE", "SMASH", "HIT WITH"])

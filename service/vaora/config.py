@@ -75,3 +75,4 @@ class RewardConfig:
 
 
 DEFAULT_CONFIG = RewardConfig()
+DEFAULT = DEFAULT_CONFIG  # the short name the signature uses: score(..., config=DEFAULT)

@@ -43,19 +43,20 @@ _CHAIN_STOPS = frozenset({"STOPPED", "DEFLECTED", "BLOCKED"})
 _PUSH_VERBS = frozenset({"PUSH", "MOVE", "SEND", "DRIVE"})
 _TURN_VERBS = frozenset({"ROTATE", "TILT", "SPIN", "TURN"})
 
-# Fast paths: the prompt's exact line styles (upper-cased). Each piece is followed by a character it
-# cannot contain, so matching is linear. A line they miss goes to the token matcher, which accepts
-# everything they accept with the same result (tests/test_vaora_parse.py checks this).
-_N = r"[A-Z]+(?: [A-Z]+)*"
-_L = r"[A-Z]+(?:[-_ ][A-Z]+)?"
-_NUM = r"-?\d+(?:\.\d+)?"
+# Fast paths: the prompt's exact line styles (upper-cased). Every repeat is a single character class
+# followed by a character outside it (no nested repeats), so matching is linear. A line they miss goes
+# to the token matcher, which accepts everything they accept with the same result (the tests check).
+_N = r"[A-Z][A-Z ]*"  # a name; `_plain` rejects double and trailing spaces afterwards
+_L = r"[A-Z][A-Z_ -]*"  # a label; `normalize_label` decides
+_W = r"[A-Z][A-Z-]*"  # a direction or rotation word
+_NUM = r"-?\d+(?:\.\d+)?"  # the optional group starts with a literal "." that \d cannot match
 _SCENE_FAST = re.compile(rf"\[({_N})\] IS AT \[({_L})\] \[({_NUM}), ({_NUM})\] WITH SIZE \[({_NUM})\]\.?")
 _RED_FAST = re.compile(
     rf"THE \[({_N})\] SHOULD \[([A-Z]+(?: WITH)?)\] THE \[({_N})\] AT (?:THE CONTACT POINT |POINT )?"
-    rf"\[({_NUM}), ({_NUM})\](?: TO PUSH IT TOWARDS \[([A-Z]+)\]| TO ROTATE IT \[([A-Z]+(?:-[A-Z]+)?)\])?\.?"
+    rf"\[({_NUM}), ({_NUM})\](?: TO PUSH IT TOWARDS \[({_W})\]| TO ROTATE IT \[({_W})\])?\.?"
 )
 _CHAIN_FAST = re.compile(
-    rf"THE CHAIN ACTIONS CAUSE THE \[({_N})\] TO (?:MOVE \[([A-Z]+(?:-[A-Z]+)?)\]|BE \[([A-Z]+)\]) "
+    rf"THE CHAIN ACTIONS CAUSE THE \[({_N})\] TO (?:MOVE \[({_W})\]|BE \[({_W})\]) "
     rf"AT POINT \[({_NUM}), ({_NUM})\]\.?"
 )
 _PLACEMENT_FAST = re.compile(rf"\[({_N})\] IS LOCATED AT THE \[({_L})\] OF THE \[({_N})\]\.?")
@@ -122,6 +123,11 @@ def tokens(line: str) -> list[str] | None:
     return out
 
 
+def _plain(name: str) -> bool:
+    """A fast-path name is words joined by single spaces (as the token matcher would join them)."""
+    return "  " not in name and name[-1] != " "
+
+
 def _is_number(token: str) -> bool:
     return token[0].isdigit() or (len(token) > 1 and token[0] == "-")
 
@@ -177,7 +183,7 @@ def scene_claim(line: str) -> SceneClaim | None:
     m = _SCENE_FAST.fullmatch(line.upper()) if len(line) <= MAX_LINE_CHARS else None
     if m is not None:
         name, label = m.group(1), normalize_label(m.group(2))
-        if label is not None and " IS " not in f" {name} ":
+        if label is not None and _plain(name) and " IS " not in f" {name} ":
             return SceneClaim(name, label, float(m.group(3)), float(m.group(4)), float(m.group(5)))
     return _scene_tokens(line)
 
@@ -227,7 +233,7 @@ def collision_claim(line: str) -> CollisionClaim | None:
 def _red_fast(m: re.Match[str]) -> CollisionClaim | None:
     subject, verb, target, x, y, direction, rotation = m.groups()
     template = VERBS.get(verb)
-    if subject not in ACTION_NAMES or template is None or " AT " in f" {target} ":
+    if subject not in ACTION_NAMES or template is None or not _plain(target) or " AT " in f" {target} ":
         return None
     if direction is not None:
         if template != COLLISION or direction not in DIRECTIONS:
@@ -245,7 +251,7 @@ def _red_fast(m: re.Match[str]) -> CollisionClaim | None:
 
 def _chain_fast(m: re.Match[str]) -> CollisionClaim | None:
     target, moved, stopped, x, y = m.groups()
-    if " TO " in f" {target} ":
+    if not _plain(target) or " TO " in f" {target} ":
         return None
     if stopped is not None:
         if stopped not in _CHAIN_STOPS:
@@ -344,7 +350,7 @@ def placement_claim(line: str) -> PlacementClaim | None:
     m = _PLACEMENT_FAST.fullmatch(line.upper()) if len(line) <= MAX_LINE_CHARS else None
     if m is not None:
         subject, label, reference = m.group(1), normalize_label(m.group(2)), m.group(3)
-        if subject in ACTION_NAMES and label is not None:
+        if subject in ACTION_NAMES and label is not None and _plain(reference):
             return PlacementClaim(label, WHOLE_SCENE if reference in SCENE_NAMES else reference)
     return _placement_tokens(line)
 

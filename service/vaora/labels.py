@@ -64,19 +64,25 @@ def normalize_label(text: str) -> str | None:
 
 
 def soft(predicted: str, true: str) -> float:
-    """Soft-grid score of two canonical labels (paper Appendix "Soft-Grid Score").
+    """Soft-grid score of two labels (paper Appendix "Soft-Grid Score").
 
     soft(a, b) = 1 - ||cell(a) - cell(b)|| / (2 sqrt 2), with cells (column, row) in {0, 1, 2}^2 from
     `sim.labels.LABEL_CELLS`. Range [0, 1]: 1 for the same label, 0 for opposite corners.
 
     Args:
-        predicted: a canonical label (from `normalize_label`).
-        true: a canonical label (from `sim.labels.scene_label` or `relative_label`).
+        predicted: a label, canonical (`TOP-LEFT`) or any spelling `normalize_label` reads.
+        true: likewise (canonical from `sim.labels.scene_label` or `relative_label`).
 
     Returns:
         The score in [0, 1].
 
     Raises:
-        KeyError: either label is not one of the nine.
+        ValueError: either label is not one of the nine.
     """
-    return _SOFT[(predicted, true)]
+    value = _SOFT.get((predicted, true))
+    if value is not None:
+        return value
+    a, b = normalize_label(predicted), normalize_label(true)
+    if a is None or b is None:
+        raise ValueError(f"not one of the nine labels: {predicted if a is None else true!r}")
+    return _SOFT[(a, b)]
