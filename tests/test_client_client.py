@@ -82,14 +82,18 @@ def test_no_retry_storm_attempts_bounded() -> None:
 
 def test_no_retry_storm_total_time_bounded() -> None:
     policy = vc.RetryPolicy(max_attempts=1000, backoff_initial=0.05, backoff_max=0.1, total=0.6)
-    start = time.monotonic()
     with ScriptedServer({"/reward": [Step(drop=True)]}) as server:
-        with vc.Client(server.url, retry=policy) as client, pytest.raises(vc.ConnectError) as info:
-            reward(client)
-    elapsed = time.monotonic() - start
-    assert elapsed < 1.5, elapsed
+        # The last attempt gets only the budget left, so it may end as a timeout rather than a drop.
+        with vc.Client(server.url, retry=policy) as client, pytest.raises(vc.TransportError) as info:
+            start = time.monotonic()
+            try:
+                reward(client)
+            finally:
+                elapsed = time.monotonic() - start
+    assert elapsed < 0.6 + 1.0, elapsed  # the budget, plus scheduling slack on a loaded 2-core machine
     assert 2 <= len(server.attempts("/reward")) <= 40  # jittered backoff, not a tight loop
     assert isinstance(info.value.__cause__, httpx.TransportError)
+    assert len(server.attempts("/reward")) <= info.value.context.attempts  # a last connect may time out
 
 
 def test_retry_after_over_cap_gives_up_at_once() -> None:
@@ -105,7 +109,7 @@ def test_per_call_timeout_then_retry() -> None:
     with ScriptedServer(script) as server, vc.Client(server.url, retry=FAST) as client:
         start = time.monotonic()
         result = client.reward("phyre", "00000:000", "SOLVED", timeout=vc.Timeout(read=0.2))
-    assert result.success and time.monotonic() - start < 0.9
+    assert result.success and time.monotonic() - start < 1.0  # never waited out the 1 s answer
     assert len(server.attempts("/reward")) == 2
 
 
