@@ -273,3 +273,17 @@ def test_async_split_batch_failure_raises_the_typed_error() -> None:
 
     with ScriptedServer(script) as server, pytest.raises(vc.BadRequestError, match="bad item"):
         asyncio.run(main(server.url))
+
+
+def test_empty_batches_send_nothing() -> None:
+    def handler(request: httpx.Request) -> httpx.Response:
+        raise AssertionError("no request expected")
+
+    with vc.Client("http://vaora.test", transport=httpx.MockTransport(handler)) as client:
+        assert client.reward_batch([]) == [] and client.simulate_batch([]) == []
+
+    async def main() -> list:
+        async with vc.AsyncClient("http://vaora.test", transport=httpx.MockTransport(handler)) as client:
+            return await client.reward_batch([])
+
+    assert asyncio.run(main()) == []

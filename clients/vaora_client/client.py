@@ -74,8 +74,8 @@ class Client(BaseClient):
             time.sleep(delay)
 
     def _run(self, op: Op[T]) -> T:
-        if len(op.calls) == 1:
-            return op.finish([self._send(op.calls[0])])
+        if len(op.calls) <= 1:  # an empty batch sends nothing
+            return op.finish([self._send(call) for call in op.calls])
         with ThreadPoolExecutor(max_workers=min(len(op.calls), self.max_concurrency)) as pool:
             return op.finish(list(pool.map(self._send, op.calls)))
 
@@ -219,8 +219,8 @@ class AsyncClient(BaseClient):
             await asyncio.sleep(delay)
 
     async def _run(self, op: Op[T]) -> T:
-        if len(op.calls) == 1:
-            return op.finish([await self._send(op.calls[0])])
+        if len(op.calls) <= 1:  # an empty batch sends nothing
+            return op.finish([await self._send(call) for call in op.calls])
         tasks = [asyncio.ensure_future(self._send(call)) for call in op.calls]
         try:
             answers = await asyncio.gather(*tasks)
