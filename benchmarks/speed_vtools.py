@@ -8,7 +8,8 @@ Actions: random legal placements (fixed seed), `--per-level` per level spread ov
 as the original engine's throughput is usually quoted; "service" is `VToolsEnvironment.simulate`,
 which stops on success and extracts the Outcome. The reference is the original Chipmunk-JS engine
 (tool-games PhysicsGaming under node) on the same placements, when a checkout is given.
-Prints one JSON line with min and median seconds of the repeats and rollouts/s.
+Prints one JSON line with min and median wall seconds of the repeats and rollouts/s, and the
+CPU-time rate (process_time; run under `taskset -c N` for one core).
 """
 
 from __future__ import annotations
@@ -85,11 +86,11 @@ def time_full(items: list, repeats: int) -> list[float]:
         scenes[task] = replace(sc, extra={**sc.extra, "rule": rule})
     times = []
     for _ in range(repeats):
-        start = time.perf_counter()
+        start, cpu = time.perf_counter(), time.process_time()
         for task, tool, x, y in items:
             sc = scenes[task]
             engine.rollout(sc, tool_body(sc, task, tool, x, y), max_steps(), 0)
-        times.append(time.perf_counter() - start)
+        times.append((time.perf_counter() - start, time.process_time() - cpu))
     return times
 
 
@@ -98,10 +99,10 @@ def time_service(items: list, repeats: int) -> list[float]:
     env = VToolsEnvironment()
     times = []
     for _ in range(repeats):
-        start = time.perf_counter()
+        start, cpu = time.perf_counter(), time.process_time()
         for task, tool, x, y in items:
             env.simulate(task, [x, y], "world", tool)
-        times.append(time.perf_counter() - start)
+        times.append((time.perf_counter() - start, time.process_time() - cpu))
     return times
 
 
@@ -120,9 +121,14 @@ def time_reference(node: str, tool_games: Path, items: list, repeats: int) -> li
     return json.loads(out.stdout.strip().splitlines()[-1])
 
 
-def _stats(times: list[float], n: int) -> dict:
-    return {"min_s": min(times), "median_s": statistics.median(times),
-            "rollouts_per_s": n / statistics.median(times)}
+def _stats(times: list, n: int) -> dict:
+    """Wall and CPU seconds (CPU time is what one core gives when the machine is shared)."""
+    wall = [t[0] if isinstance(t, tuple) else t for t in times]
+    out = {"min_s": min(wall), "median_s": statistics.median(wall), "rollouts_per_s": n / statistics.median(wall)}
+    if all(isinstance(t, tuple) for t in times):
+        cpu = [t[1] for t in times]
+        out.update({"cpu_min_s": min(cpu), "cpu_rollouts_per_s": n / min(cpu)})
+    return out
 
 
 def main() -> None:
