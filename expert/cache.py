@@ -125,9 +125,9 @@ def _save_atomic(path: Path, array: np.ndarray) -> None:
     os.replace(tmp, path)
 
 
-def pending_shards(cache_dir: Path, actions_per_task: int, tasks_per_shard: int = TASKS_PER_SHARD,
-                   actions_per_block: int = ACTIONS_PER_BLOCK) -> list[ShardKey]:
-    """Shards not on disk yet, in fill order (action block major)."""
+def shard_keys(actions_per_task: int, tasks_per_shard: int = TASKS_PER_SHARD,
+               actions_per_block: int = ACTIONS_PER_BLOCK) -> list[ShardKey]:
+    """Every shard of a cache, in fill order (action block major)."""
     n_tasks = len(all_task_ids())
     blocks = -(-actions_per_task // actions_per_block)
     task_blocks = -(-n_tasks // tasks_per_shard)
@@ -135,7 +135,13 @@ def pending_shards(cache_dir: Path, actions_per_task: int, tasks_per_shard: int 
     # Strided over templates: the first quarter of every template, then the second, ... so that a
     # partly filled action block still covers all 25 templates.
     order = sorted(range(task_blocks), key=lambda t: (t % per_template, t))
-    keys = [ShardKey(t, a, tasks_per_shard, actions_per_block) for a in range(blocks) for t in order]
+    return [ShardKey(t, a, tasks_per_shard, actions_per_block) for a in range(blocks) for t in order]
+
+
+def pending_shards(cache_dir: Path, actions_per_task: int, tasks_per_shard: int = TASKS_PER_SHARD,
+                   actions_per_block: int = ACTIONS_PER_BLOCK, max_shards: int | None = None) -> list[ShardKey]:
+    """Shards not on disk yet among the first `max_shards` (default all), in fill order."""
+    keys = shard_keys(actions_per_task, tasks_per_shard, actions_per_block)[:max_shards]
     return [k for k in keys if not (cache_dir / k.name).exists()]
 
 
@@ -151,7 +157,8 @@ def build(cache_dir: Path = DEFAULT_CACHE_DIR, actions_per_task: int = 256, jobs
     """Simulate the missing shards of a cache of `actions_per_task` actions on all tasks.
 
     Resumable: finished shards are on disk (written atomically) and are skipped. Returns the
-    number of shards written by this call. `max_shards` stops early (for tests).
+    number of shards written by this call. `max_shards` limits the cache to the first shards of
+    the fill order (for tests and partial caches).
     """
     if actions_per_task > ACTION_SET_SIZE:
         raise ValueError(f"actions_per_task must be <= {ACTION_SET_SIZE}")
@@ -163,7 +170,7 @@ def build(cache_dir: Path = DEFAULT_CACHE_DIR, actions_per_task: int = 256, jobs
             raise ValueError(f"{cache_dir} was built with other shard sizes: {old}")
     meta_path.write_text(json.dumps(_meta(actions_per_task, tasks_per_shard, actions_per_block), indent=2) + "\n")
     np.save(cache_dir / "actions.npy", action_set())
-    todo = pending_shards(cache_dir, actions_per_task, tasks_per_shard, actions_per_block)[:max_shards]
+    todo = pending_shards(cache_dir, actions_per_task, tasks_per_shard, actions_per_block, max_shards)
     written = 0
     bar = tqdm(total=len(todo) * tasks_per_shard * actions_per_block, unit="rollout", disable=not progress,
                desc="expert cache", smoothing=0.05)
