@@ -11,7 +11,7 @@ $(STAMP): pyproject.toml clients/pyproject.toml
 	$(BIN)/pip install -q --upgrade pip
 	# CPU torch from the local wheel first, so no CUDA build is pulled in.
 	$(BIN)/pip install -q torch==2.13.0
-	$(BIN)/pip install -q -e '.[dev]' -e ./clients
+	$(BIN)/pip install -q -e '.[dev]' -e './clients[datasets]'
 	touch $(STAMP)
 
 install: $(STAMP)
