@@ -13,9 +13,16 @@ from sim.scene import Scene
 
 # Below this change of angular velocity (rad/s) a touched body "does not turn": rotation None.
 ROTATION_THRESHOLD = 0.1
+# Image coordinates are rounded to this many decimals (1e-4 px): far below any reward's
+# resolution, and it keeps float noise (217.60000000000002) out of the JSON.
+DECIMALS = 4
 # Below this change of speed (image px/s) the push has no direction of its own; the action
 # object's incoming direction is used instead.
 PUSH_THRESHOLD = 1e-3
+
+
+def _round(point: tuple[float, ...]) -> tuple[float, ...]:
+    return tuple(round(float(v), DECIMALS) for v in point)
 
 
 def frame_of(scene: Scene) -> ImageFrame:
@@ -38,11 +45,11 @@ def _scene_objects(scene: Scene) -> tuple[SceneObject, ...]:
     frame = frame_of(scene)
     out = []
     for body in scene.objects():
-        x, y = frame.to_image(*body.position)
-        bbox = frame.bbox_to_image(body.bbox())
+        x, y = _round(frame.to_image(*body.position))
+        bbox = _round(frame.bbox_to_image(body.bbox()))
         out.append(
             SceneObject(
-                name=body.name, x=x, y=y, size=frame.length_to_image(body.diameter), bbox=bbox,
+                name=body.name, x=x, y=y, size=round(frame.length_to_image(body.diameter), DECIMALS), bbox=bbox,
                 label=scene_label(x, y), index=body.index,
             )
         )
@@ -76,7 +83,7 @@ def collision_event(scene: Scene, hit: Collision) -> Event:
     return Event(
         subject="ACTION",
         target=scene.bodies[hit.body].name,
-        point=frame.to_image(*hit.point),
+        point=_round(frame.to_image(*hit.point)),
         direction=direction(dx, dy),
         rotation=rotation(hit.spin_change),
         target_index=hit.body,
@@ -91,7 +98,7 @@ def chain_event(scene: Scene, motion: Motion) -> Event:
     return Event(
         subject="CHAIN",
         target=scene.bodies[scene.goal.body1].name,
-        point=frame.to_image(*motion.position),
+        point=_round(frame.to_image(*motion.position)),
         direction=direction(dx, dy),
         rotation=rotation(motion.spin),
         target_index=scene.goal.body1,
