@@ -22,7 +22,7 @@ ENGINE = PymunkEngine()
 
 
 @dataclass(frozen=True, slots=True)
-class Placement:
+class ToolPlacement:
     """A read action: the tool and its centre in world coordinates."""
 
     tool: str
@@ -35,14 +35,14 @@ class Rollout:
     """A rollout's raw parts: the placed tool body (None if INVALID), the reason, the trace."""
 
     scene: Scene
-    placement: Placement
+    placement: ToolPlacement
     body: Body | None
     invalid_reason: str | None
     trace: Trace | None
 
 
-def read_action(scene: Scene, action: Sequence[float], action_space: str, tool: str | None) -> Placement:
-    """[x, y] (or the prompt's [x, y, r], r ignored) in `action_space` -> a world Placement."""
+def read_action(scene: Scene, action: Sequence[float], action_space: str, tool: str | None) -> ToolPlacement:
+    """[x, y] (or the prompt's [x, y, r], r ignored) in `action_space` -> a world ToolPlacement."""
     try:
         name = check_tool(tool)
     except ValueError as exc:
@@ -60,7 +60,7 @@ def read_action(scene: Scene, action: Sequence[float], action_space: str, tool: 
     x, y = values[0], values[1]
     if action_space == "pixel":
         x, y = ImageFrame(scene.width, scene.height).to_world(x, y)
-    return Placement(name, x, y)
+    return ToolPlacement(name, x, y)
 
 
 def run(task_id: str, action: Sequence[float], action_space: str, tool: str | None = None,

@@ -24,7 +24,12 @@ SLEEP_TIME = math.inf  # cp.js:3641 sleepTimeThreshold = Infinity: no sleeping i
 TOOL_DENSITY = 1.0  # js_contexts.py:320 addTool: density 1
 TOOL_FRICTION = 0.5  # constants.py / level defaults: the tool takes the world's default friction
 TOOL_ELASTICITY = 0.5  # constants.py / level defaults: and default elasticity
-MOVE_EPS = 0.5  # world units a goal body must leave its start pose by to count as moving (chain)
+# The chain event is the goal body's first change of motion once the action body has touched
+# something (as sim/phyre/world.py): sampled after every 0.1 s step, a velocity change departing
+# from the previous step's by more than CHAIN_JERK px/s (free fall, 22 px/s per step, and rest both
+# keep it constant), or a spin change departing by more than CHAIN_SPIN_JERK rad/s.
+CHAIN_JERK = 5.0
+CHAIN_SPIN_JERK = 0.5
 # Chipmunk 7 clips contact edges in counter-clockwise order where Chipmunk-JS 6.1 lists penetrating
 # vertices in clockwise order, and the sequential solver's result depends on that order (a flat
 # landing gets a sideways kick of opposite sign). Simulating the mirrored world (x -> width - x)
@@ -277,10 +282,9 @@ def _poses(bodies: list[pymunk.Body | None], scene: Scene, action: pymunk.Body |
 def _run(space: pymunk.Space, rule: _Rule, contacts: _Contacts | None, bodies: list,
          action: pymunk.Body | None, scene: Scene, max_steps: int, frame_every: int,
          flip: _Flip) -> Trace:
-    goal_index = scene.goal.body1
-    goal = bodies[goal_index]
-    start = flip.point(scene.bodies[goal_index].position)
+    goal = bodies[scene.goal.body1]
     chain: Motion | None = None
+    last_v, last_w, last_dv, last_dw = (0.0, 0.0), 0.0, (0.0, 0.0), 0.0
     frames: list[Frame] = []
     if frame_every > 0:
         frames.append(Frame(0, _poses(bodies, scene, action, flip)))
@@ -304,10 +308,14 @@ def _run(space: pymunk.Space, rule: _Rule, contacts: _Contacts | None, bodies: l
             for _ in range(SUBSTEPS):
                 cp_step(handle, SUB_DT)
         if chain is None and goal is not None:
-            p = goal.position
-            if math.hypot(p[0] - start[0], p[1] - start[1]) > MOVE_EPS:
-                chain = Motion(n, flip.point((p[0], p[1])), flip.vector(tuple(goal.velocity)),
-                               flip.spin(goal.angular_velocity))
+            v, w = goal.velocity, goal.angular_velocity
+            dv, dw = (v[0] - last_v[0], v[1] - last_v[1]), w - last_w
+            if contacts is not None and contacts.first_step is not None and (
+                math.hypot(dv[0] - last_dv[0], dv[1] - last_dv[1]) > CHAIN_JERK
+                or abs(dw - last_dw) > CHAIN_SPIN_JERK
+            ):
+                chain = Motion(n, flip.point(tuple(goal.position)), flip.vector((v[0], v[1])), flip.spin(w))
+            last_v, last_w, last_dv, last_dw = (v[0], v[1]), w, dv, dw
         solved = rule.won()
         if frame_every > 0 and (n % frame_every == 0 or solved or n == max_steps):
             frames.append(Frame(n, _poses(bodies, scene, action, flip)))
