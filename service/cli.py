@@ -9,6 +9,8 @@ import sys
 # Each module has `register(subparsers)`, which adds its parser and sets `func(args) -> int`.
 COMMAND_MODULES = (
     "service.commands.simulate",
+    "service.commands.serve",
+    "service.commands.reward",
     "expert.cli",
 )
 

@@ -1,0 +1,99 @@
+"""Errors as values, and the one place that maps them to HTTP status codes."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+# Error codes -> HTTP status. Every 4xx/5xx the service sends comes from this table.
+STATUS_OF_CODE: dict[str, int] = {
+    "invalid_json": 400,
+    "invalid": 422,  # a field has the wrong type or value
+    "unknown_env": 404,
+    "unknown_task": 404,
+    "unknown_split": 404,
+    "bad_action": 422,
+    "bad_outcome": 422,
+    "bad_config": 422,
+    "expert_unsupported": 422,  # the expert does not cover that environment
+    "limit_exceeded": 413,  # body bytes, batch items, /dqn actions
+    "completion_too_long": 422,
+    "not_found": 404,
+    "method_not_allowed": 405,
+    "queue_full": 429,
+    "not_ready": 503,
+    "expert_unavailable": 503,
+    "worker_crashed": 503,
+    "item_timeout": 504,
+    "shutting_down": 503,
+    "internal": 500,
+}
+# A worker fault is not the caller's: 503/504 tell a client to retry later.
+RETRYABLE_CODES = frozenset({"queue_full", "not_ready", "worker_crashed", "item_timeout", "shutting_down"})
+MESSAGE_CHARS = 300  # messages echo caller input; cut it so a 50 MB string is not sent back
+
+
+@dataclass(frozen=True, slots=True)
+class ItemError:
+    """Why one item failed: a code from `STATUS_OF_CODE`, the input field at fault, and a message."""
+
+    code: str
+    field: str
+    message: str
+
+    @property
+    def status(self) -> int:
+        """The HTTP status of this error."""
+        return STATUS_OF_CODE.get(self.code, 500)
+
+    def to_dict(self) -> dict[str, Any]:
+        """The JSON form: `{"code", "field", "message", "status"}`."""
+        return {"code": self.code, "field": self.field, "message": self.message, "status": self.status}
+
+
+def item_error(code: str, field: str, message: str) -> ItemError:
+    """An ItemError with its message cut to `MESSAGE_CHARS`."""
+    if len(message) > MESSAGE_CHARS:
+        message = message[: MESSAGE_CHARS - 3] + "..."
+    return ItemError(code=code, field=field, message=message)
+
+
+class ServiceError(Exception):
+    """An ItemError raised through a handler: the app's exception handler answers it."""
+
+    def __init__(self, error: ItemError, retry_after: int | None = None) -> None:
+        super().__init__(error.message)
+        self.error = error
+        self.retry_after = retry_after
+
+
+def sim_error_code(exc: Exception) -> str:
+    """The code of a `sim.errors.SimError` (by its class)."""
+    from sim.errors import BadActionError, UnknownEnvironmentError, UnknownSplitError, UnknownTaskError
+
+    for cls, code in (
+        (UnknownEnvironmentError, "unknown_env"), (UnknownTaskError, "unknown_task"),
+        (UnknownSplitError, "unknown_split"), (BadActionError, "bad_action"),
+    ):
+        if isinstance(exc, cls):
+            return code
+    return "invalid"
+
+
+def from_sim_error(exc: Exception) -> ItemError:
+    """A `SimError` as an ItemError naming its field."""
+    return item_error(sim_error_code(exc), getattr(exc, "field", "request"), str(exc))
+
+
+def from_validation_errors(errors: list[dict[str, Any]], prefix: tuple[Any, ...] = ()) -> ItemError:
+    """The first of pydantic's errors as an ItemError naming the field path (e.g. `items.3.action`)."""
+    if not errors:
+        return item_error("invalid", ".".join(map(str, prefix)) or "body", "invalid request")
+    first = errors[0]
+    loc = tuple(part for part in (*prefix, *first.get("loc", ())) if part != "body")
+    field = ".".join(str(part) for part in loc) or "body"
+    message = str(first.get("msg", "invalid value"))
+    code = "completion_too_long" if loc[-1:] == ("completion",) and first.get("type") == "string_too_long" \
+        else "invalid"
+    more = f" (and {len(errors) - 1} more)" if len(errors) > 1 else ""
+    return item_error(code, field, f"{field}: {message}{more}")

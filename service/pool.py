@@ -1,0 +1,420 @@
+"""A supervised pool of worker processes: submit a batch, get its results in input order.
+
+Each worker is a spawned process, preloaded once by an initializer, fed chunks of items over its own
+pipe and answering one result per item. One thread per worker slot drives it: a worker that dies or
+misses an item's deadline is killed and replaced, that one item is answered with an error value and
+the rest of its chunk goes back to the front of the queue. `concurrent.futures.ProcessPoolExecutor`
+is not used because one dead worker breaks it for every caller (BrokenProcessPool).
+"""
+
+from __future__ import annotations
+
+import math
+import multiprocessing
+import os
+import signal
+import threading
+import time
+from collections import deque
+from collections.abc import Callable, Hashable, Sequence
+from concurrent.futures import Future
+from dataclasses import dataclass, field
+from multiprocessing.connection import Connection
+from typing import Any, Generic, TypeVar
+
+P = TypeVar("P")
+R = TypeVar("R")
+
+WORKER_CRASHED = "worker_crashed"
+ITEM_TIMEOUT = "item_timeout"
+SHUTTING_DOWN = "shutting_down"
+INTERNAL = "internal"
+RESPAWN_BACKOFF_S = (0.5, 1.0, 2.0, 5.0, 10.0)  # waits between failed starts of one slot
+WATCHDOG_PERIOD_S = 0.25  # how often deadlines are checked while a slot thread is blocked in send
+RETRY_AFTER_MAX_S = 60  # cap of the Retry-After estimate
+EWMA_ALPHA = 0.05  # weight of the newest item time in the running mean
+
+
+class QueueFullError(Exception):
+    """The pool holds `queue_limit` items already; `retry_after` is a wait estimate in seconds."""
+
+    def __init__(self, message: str, retry_after: int) -> None:
+        super().__init__(message)
+        self.retry_after = retry_after
+
+
+class PoolClosedError(Exception):
+    """The pool is shutting down and accepts nothing new."""
+
+
+@dataclass(frozen=True, slots=True)
+class PoolConfig:
+    """Sizes and deadlines of a pool.
+
+    Attributes:
+        workers: worker processes.
+        item_timeout_s: deadline of one item, from when its worker starts it.
+        start_timeout_s: deadline of a worker's preload.
+        queue_limit: items accepted and not yet answered; `submit` past it raises QueueFullError.
+        chunk_items: most items sent to a worker at once.
+    """
+
+    workers: int
+    item_timeout_s: float
+    start_timeout_s: float
+    queue_limit: int
+    chunk_items: int = 16
+
+
+@dataclass(frozen=True, slots=True)
+class WorkerState:
+    """One slot as seen from outside: its process id, whether it is ready, what its preload said."""
+
+    slot: int
+    pid: int | None
+    ready: bool
+    busy: bool
+    items_done: int
+    info: dict[str, Any]
+    last_error: str | None
+
+
+@dataclass(frozen=True, slots=True)
+class PoolStats:
+    """Counters for /readyz and /metrics."""
+
+    workers: tuple[WorkerState, ...]
+    queued: int
+    in_flight: int
+    restarts: dict[str, int]
+    items_done: int
+    closing: bool
+
+    @property
+    def ready(self) -> bool:
+        """Every slot has a preloaded, live worker."""
+        return bool(self.workers) and all(w.ready for w in self.workers) and not self.closing
+
+
+@dataclass(eq=False)
+class _Batch:
+    future: Future
+    results: list[Any]
+    remaining: int
+
+
+@dataclass(eq=False)
+class _Slot:
+    index: int
+    process: Any = None
+    conn: Connection | None = None
+    ready: bool = False
+    busy: bool = False
+    deadline: float = math.inf
+    kill_reason: str | None = None
+    items_done: int = 0
+    info: dict[str, Any] = field(default_factory=dict)
+    last_error: str | None = None
+
+
+_Item = tuple[_Batch, int, Any]
+
+
+def _worker_main(
+    conn: Connection, fn: Callable[[Any], Any], error_value: Callable[[str, str], Any],
+    initializer: Callable[..., dict[str, Any] | None] | None, initargs: tuple[Any, ...],
+) -> None:
+    """A worker process: preload, say ready, then answer each chunk one result per item."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C reaches the whole group; the parent drains us
+    try:
+        info = (initializer(*initargs) if initializer is not None else None) or {}
+    except BaseException as exc:  # report and exit: the slot retries with a back-off
+        conn.send(("failed", f"{type(exc).__name__}: {exc}"))
+        return
+    conn.send(("ready", {"pid": os.getpid(), **info}))
+    while True:
+        try:
+            chunk = conn.recv()
+        except (EOFError, OSError):  # the parent is gone
+            return
+        if chunk is None:
+            return
+        for payload in chunk:
+            try:
+                result = fn(payload)
+            except Exception as exc:  # fn returns errors as values; this is a bug, still answered
+                result = error_value(INTERNAL, f"{type(exc).__name__}: {exc}")
+            conn.send(result)
+
+
+class WorkerPool(Generic[P, R]):
+    """Runs a module-level `fn(payload) -> result` over batches in supervised worker processes.
+
+    `error_value(code, message)` builds the result of an item the pool itself failed (codes
+    `worker_crashed`, `item_timeout`, `shutting_down`, `internal`), so callers see errors as values.
+    Both must be picklable module-level functions; so must `initializer`, whose return dict is
+    kept as the worker's `info`.
+    """
+
+    def __init__(
+        self, fn: Callable[[P], R], error_value: Callable[[str, str], R], config: PoolConfig,
+        initializer: Callable[..., dict[str, Any] | None] | None = None, initargs: tuple[Any, ...] = (),
+    ) -> None:
+        self._fn = fn
+        self._error_value = error_value
+        self._config = config
+        self._initializer = initializer
+        self._initargs = initargs
+        self._ctx = multiprocessing.get_context("spawn")
+        self._lock = threading.Lock()
+        self._work = threading.Condition(self._lock)
+        self._pending: deque[_Item] = deque()
+        self._accepted = 0
+        self._items_done = 0
+        self._item_seconds = 0.01
+        self._restarts: dict[str, int] = {WORKER_CRASHED: 0, ITEM_TIMEOUT: 0, "start_failed": 0}
+        self._slots = [_Slot(i) for i in range(config.workers)]
+        self._threads: list[threading.Thread] = []
+        self._closing = False
+        self._stopped = threading.Event()
+
+    # ----------------------------------------------------------------- public
+    def start(self) -> None:
+        """Start every worker slot (returns at once; `stats().ready` tells when all are preloaded)."""
+        for slot in self._slots:
+            thread = threading.Thread(target=self._run_slot, args=(slot,), name=f"pool-slot-{slot.index}",
+                                      daemon=True)
+            thread.start()
+            self._threads.append(thread)
+        watchdog = threading.Thread(target=self._watchdog, name="pool-watchdog", daemon=True)
+        watchdog.start()
+        self._threads.append(watchdog)
+
+    def submit(self, payloads: Sequence[P], keys: Sequence[Hashable] | None = None) -> Future:
+        """Queue a batch; the Future resolves to the results list, in the order of `payloads`.
+
+        Items with equal `keys` are sent to a worker together (so per-worker caches see repeats).
+
+        Raises:
+            QueueFullError: the batch does not fit under `queue_limit`.
+            PoolClosedError: the pool is shutting down.
+        """
+        future: Future = Future()
+        n = len(payloads)
+        if n == 0:
+            future.set_result([])
+            return future
+        order: Sequence[int] = range(n)
+        if keys is not None:
+            order = sorted(range(n), key=lambda i: str(keys[i]))
+        batch = _Batch(future, [None] * n, n)
+        with self._work:
+            if self._closing:
+                raise PoolClosedError("the pool is shutting down")
+            if self._accepted + n > self._config.queue_limit:
+                raise QueueFullError(
+                    f"queue full: {self._accepted} items waiting, limit {self._config.queue_limit} "
+                    f"(VAORA_QUEUE_LIMIT)", self._retry_after_locked(),
+                )
+            self._pending.extend((batch, i, payloads[i]) for i in order)
+            self._accepted += n
+            self._work.notify_all()
+        return future
+
+    def stats(self) -> PoolStats:
+        """A snapshot of the pool's state."""
+        with self._lock:
+            workers = tuple(
+                WorkerState(
+                    slot=s.index, pid=None if s.process is None else s.process.pid, ready=s.ready,
+                    busy=s.busy, items_done=s.items_done, info=dict(s.info), last_error=s.last_error,
+                )
+                for s in self._slots
+            )
+            return PoolStats(
+                workers=workers, queued=len(self._pending), in_flight=self._accepted - len(self._pending),
+                restarts=dict(self._restarts), items_done=self._items_done, closing=self._closing,
+            )
+
+    def close(self, timeout: float = 30.0) -> None:
+        """Stop accepting, finish what was accepted (up to `timeout` s), then stop the workers."""
+        with self._work:
+            self._closing = True
+            self._work.notify_all()
+        end = time.monotonic() + timeout
+        for thread in self._threads:
+            thread.join(max(0.0, end - time.monotonic()))
+        self._stopped.set()
+        with self._work:
+            leftovers = list(self._pending)
+            self._pending.clear()
+        for item in leftovers:
+            self._deliver(item, self._error_value(SHUTTING_DOWN, "the service shut down before this item ran"))
+        for slot in self._slots:
+            self._kill(slot)
+
+    # ---------------------------------------------------------------- slots
+    def _run_slot(self, slot: _Slot) -> None:
+        failures = 0
+        while not self._finished():
+            if not self._spawn(slot):
+                failures += 1
+                with self._lock:
+                    self._restarts["start_failed"] += 1
+                self._stopped.wait(RESPAWN_BACKOFF_S[min(failures, len(RESPAWN_BACKOFF_S)) - 1])
+                continue
+            failures = 0
+            self._serve(slot)
+        self._stop_worker(slot)
+
+    def _finished(self) -> bool:
+        with self._lock:
+            return self._stopped.is_set() or (self._closing and not self._pending)
+
+    def _spawn(self, slot: _Slot) -> bool:
+        parent, child = self._ctx.Pipe(duplex=True)
+        process = self._ctx.Process(
+            target=_worker_main, args=(child, self._fn, self._error_value, self._initializer, self._initargs),
+            name=f"vaora-worker-{slot.index}", daemon=True,
+        )
+        process.start()
+        child.close()
+        with self._lock:
+            slot.process, slot.conn, slot.ready, slot.kill_reason = process, parent, False, None
+        try:
+            if not parent.poll(self._config.start_timeout_s):
+                raise TimeoutError(f"no ready signal within {self._config.start_timeout_s} s")
+            kind, info = parent.recv()
+            if kind != "ready":
+                raise RuntimeError(str(info))
+        except (EOFError, OSError, TimeoutError, RuntimeError) as exc:
+            with self._lock:
+                slot.last_error = f"worker start failed: {exc}"
+            self._kill(slot)
+            return False
+        with self._lock:
+            slot.ready, slot.info, slot.last_error = True, dict(info), None
+        return True
+
+    def _serve(self, slot: _Slot) -> None:
+        """Feed chunks to the slot's live worker until it dies, hangs, or the pool drains."""
+        assert slot.conn is not None
+        conn = slot.conn
+        while True:
+            chunk = self._take()
+            if chunk is None:
+                return
+            with self._lock:
+                slot.busy = True
+                slot.deadline = time.monotonic() + self._config.item_timeout_s
+            try:
+                conn.send([payload for _, _, payload in chunk])
+            except (OSError, ValueError):
+                self._fail_and_requeue(slot, chunk, 0)
+                return
+            for k, item in enumerate(chunk):
+                started = time.monotonic()
+                with self._lock:
+                    slot.deadline = started + self._config.item_timeout_s
+                try:
+                    arrived = conn.poll(max(0.0, slot.deadline - time.monotonic()))
+                    result = conn.recv() if arrived else None
+                except (EOFError, OSError):
+                    arrived, result = None, None
+                if not arrived:
+                    if arrived is False:
+                        slot.kill_reason = slot.kill_reason or ITEM_TIMEOUT
+                    self._fail_and_requeue(slot, chunk, k)
+                    return
+                self._record_time(time.monotonic() - started)
+                with self._lock:
+                    slot.items_done += 1
+                self._deliver(item, result)
+            with self._lock:
+                slot.busy = False
+                slot.deadline = math.inf
+
+    def _take(self) -> list[_Item] | None:
+        """The next chunk (a share of the queue, at most `chunk_items`), or None once draining is done."""
+        with self._work:
+            while not self._pending:
+                if self._closing or self._stopped.is_set():
+                    return None
+                self._work.wait()
+            share = math.ceil(len(self._pending) / max(1, len(self._slots)))
+            size = max(1, min(self._config.chunk_items, share))
+            return [self._pending.popleft() for _ in range(min(size, len(self._pending)))]
+
+    def _fail_and_requeue(self, slot: _Slot, chunk: list[_Item], k: int) -> None:
+        """The worker died or hung on chunk[k]: kill it, fail that item, put the rest back in front."""
+        reason = slot.kill_reason or WORKER_CRASHED
+        process = slot.process
+        self._kill(slot)
+        code = None if process is None else process.exitcode
+        with self._work:
+            self._restarts[reason] = self._restarts.get(reason, 0) + 1
+            slot.last_error = f"{reason} (exit code {code})"
+            self._pending.extendleft(reversed(chunk[k + 1:]))
+            self._work.notify_all()
+        if reason == ITEM_TIMEOUT:
+            message = (f"the worker did not finish this item within {self._config.item_timeout_s:g} s "
+                       f"(VAORA_ITEM_TIMEOUT_S); it was replaced")
+        else:
+            message = f"the worker running this item died (exit code {code}); it was replaced"
+        self._deliver(chunk[k], self._error_value(reason, message))
+
+    def _deliver(self, item: _Item, result: Any) -> None:
+        batch, index, _ = item
+        with self._lock:
+            batch.results[index] = result
+            batch.remaining -= 1
+            self._accepted -= 1
+            self._items_done += 1
+            done = batch.remaining == 0
+        if done and not batch.future.done():
+            batch.future.set_result(batch.results)
+
+    def _record_time(self, seconds: float) -> None:
+        with self._lock:
+            self._item_seconds += EWMA_ALPHA * (seconds - self._item_seconds)
+
+    def _retry_after_locked(self) -> int:
+        wait = self._accepted * self._item_seconds / max(1, len(self._slots))
+        return int(min(RETRY_AFTER_MAX_S, max(1, math.ceil(wait))))
+
+    # -------------------------------------------------------------- processes
+    def _watchdog(self) -> None:
+        """Kill a worker past its deadline even when its slot thread is blocked writing to it."""
+        while not self._stopped.wait(WATCHDOG_PERIOD_S):
+            now = time.monotonic()
+            for slot in self._slots:
+                with self._lock:
+                    late = slot.busy and now > slot.deadline + WATCHDOG_PERIOD_S
+                    if late:
+                        slot.kill_reason = ITEM_TIMEOUT
+                if late:
+                    self._kill(slot, join=False)
+
+    def _stop_worker(self, slot: _Slot) -> None:
+        if slot.conn is not None:
+            try:
+                slot.conn.send(None)
+            except (OSError, ValueError):
+                pass
+        if slot.process is not None:
+            slot.process.join(2.0)
+        self._kill(slot)
+
+    def _kill(self, slot: _Slot, join: bool = True) -> None:
+        with self._lock:
+            slot.ready = slot.busy = False
+            slot.deadline = math.inf
+            process = slot.process
+        if process is None:
+            return
+        if process.is_alive():
+            process.kill()
+        if join:
+            process.join(5.0)
+            if slot.conn is not None:
+                slot.conn.close()

@@ -1,0 +1,7 @@
+"""One router per resource."""
+
+from service.routes import dqn, health, openrlhf, reward, simulate, tasks
+
+ROUTERS = (simulate.router, reward.router, dqn.router, tasks.router, openrlhf.router, health.router)
+
+__all__ = ["ROUTERS"]

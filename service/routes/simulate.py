@@ -1,0 +1,69 @@
+"""`POST /simulate` (one item or a batch; `render: "gif"` for a picture) and `GET /simulate.gif`."""
+
+from __future__ import annotations
+
+import json
+
+from fastapi import APIRouter, Query, Request, Response
+
+from service.deps import RuntimeDep, read_json, run_jobs, split_items
+from service.errors import ServiceError, item_error
+from service.routes.common import ERROR_RESPONSES, entries, only, run_items
+from service.schemas import OutcomeOut, SimulateBatchOut, SimulateItemIn, request_body
+from service.work import RenderJob, SimulateJob
+
+router = APIRouter(tags=["simulate"])
+
+
+def _key(job: SimulateJob) -> tuple[str, str]:
+    return (job.env, job.task_id)
+
+
+@router.post(
+    "/simulate", response_model=OutcomeOut | SimulateBatchOut, responses=ERROR_RESPONSES,
+    openapi_extra=request_body(SimulateItemIn),
+    summary="Simulate one action or a batch: the outcome (status, events, placements, objects)",
+)
+async def simulate(request: Request, runtime: RuntimeDep) -> OutcomeOut | SimulateBatchOut | Response:
+    """`{env, task_id, action, action_space}` -> outcome; `{"items": [...]}` -> `{"results": [...]}` in order."""
+    items = split_items(await read_json(request), SimulateItemIn, runtime.settings)
+    if not items.batch and items.items[0].render == "gif":
+        item = items.items[0]
+        job = RenderJob(item.env, item.task_id, "gif", tuple(item.action), item.action_space, item.tool)
+        return Response(only(await run_jobs(runtime, [job])), media_type="image/gif")
+    results = await run_items(runtime, items, SimulateItemIn.to_job, _key)
+    if items.batch:  # `render` applies to single items; a batch answers outcomes
+        return SimulateBatchOut.model_construct(results=entries(results))
+    return OutcomeOut.model_construct(**only(results))
+
+
+def _parse_action(text: str) -> tuple[float, ...]:
+    """`0.5,0.5,0.5` or `[0.5, 0.5, 0.5]` -> numbers."""
+    try:
+        values = json.loads(text) if text.strip().startswith("[") else [float(v) for v in text.split(",")]
+        if not isinstance(values, list) or not values or len(values) > 8:
+            raise ValueError
+        numbers = tuple(float(v) for v in values)
+    except (ValueError, TypeError):
+        raise ServiceError(item_error("bad_action", "action",
+                                      "action: give numbers like 0.5,0.5,0.5 or [0.5,0.5,0.5]")) from None
+    if not all(abs(v) < float("inf") for v in numbers):
+        raise ServiceError(item_error("bad_action", "action", "action: numbers must be finite"))
+    return numbers
+
+
+@router.get(
+    "/simulate.gif", response_class=Response, responses={200: {"content": {"image/gif": {}}}, **ERROR_RESPONSES},
+    summary="The rollout of one action as an animated GIF (for a browser or curl)",
+)
+async def simulate_gif(
+    runtime: RuntimeDep,
+    task_id: str = Query(..., max_length=128, examples=["00000:000"]),
+    action: str = Query(..., max_length=256, examples=["0.5,0.5,0.5"], description="x,y,r or [x,y,r]"),
+    env: str = Query("phyre", max_length=64),
+    action_space: str | None = Query(None, max_length=64, examples=["normalized"]),
+    tool: str | None = Query(None, max_length=64),
+) -> Response:
+    """`GET /simulate.gif?env=phyre&task_id=00000:000&action=0.5,0.5,0.5`."""
+    job = RenderJob(env, task_id, "gif", _parse_action(action), action_space, tool)
+    return Response(only(await run_jobs(runtime, [job])), media_type="image/gif")
