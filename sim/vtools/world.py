@@ -177,7 +177,19 @@ def _space(gravity: float) -> pymunk.Space:
 
 
 class PymunkEngine:
-    """Chipmunk 7 (pymunk 7) standing in for chipmunk-js 6.1.2; see the module constants."""
+    """Chipmunk 7 (pymunk 7) standing in for chipmunk-js 6.1.2; see the module constants.
+
+    Everything PhysicsGaming sets is matched: bodies, masses and moments as main.js computes them,
+    shape order, friction and elasticity (multiplied per pair by both engines), gravity, the
+    11 sub-steps of 0.01 s per 0.1 s step, the goal timers on begin/separate of the goal sensor.
+    Free flight is identical to the last bit; contacts are not: Chipmunk 6 puts contacts at the
+    penetrating vertices (SAT) and lists them in clockwise vertex order, Chipmunk 7 clips edges
+    (GJK/EPA) in counter-clockwise order, and the sequential-impulse result of an impact depends on
+    that order. On the 5,763 dev placements this engine agrees with the original on 95.9% of
+    statuses and reproduces 90.0% of its successes; the original engine with only the order of its
+    poly-poly contacts reversed agrees with itself on 96.7% and keeps 93.5% (2,000 placements), so
+    closing the gap needs chipmunk-js's own collision and solver order, not tuning.
+    """
 
     def rollout(
         self, scene: Scene, action_body: Body | None, max_steps: int, frame_every: int = 0
