@@ -312,6 +312,7 @@ def _run(space: pymunk.Space, rule: _Rule, contacts: _Contacts | None, bodies: l
         rule.time += STEP_TIME  # main.js:1462: the clock moves before the sub-steps
         if contacts is not None:
             contacts.step = n
+        if contacts is not None and contacts.hit is None:
             for _ in range(SUBSTEPS):
                 cp_step(handle, SUB_DT)
                 if contacts.pending is not None:
