@@ -139,7 +139,13 @@ def tool_polygons(task_id: str, tool: str, x: float, y: float) -> tuple[Poly, ..
 
 
 def placement_error(task_id: str, tool: str, x: float, y: float) -> str | None:
-    """Why a placement is illegal (toolpicker_js.py `checkPlacementCollide`), or None if legal."""
+    """Why a placement is illegal (toolpicker_js.py `checkPlacementCollide`), or None if legal.
+
+    Every shape is where the level puts it. (main.js `checkCollision` on a world that has not
+    stepped yet still has dynamic Compound/Container shapes at the origin, since they are added
+    before `setPos`; the reference verdicts of the dev set do not follow that, e.g. Falling_B obj3
+    at (386, 336) is illegal there, so neither do we.) This agrees with all 5,763 dev verdicts.
+    """
     if not (WORLD_MIN < x < WORLD_MAX and WORLD_MIN < y < WORLD_MAX):
         return OUTSIDE_SCENE
     for poly in tool_polygons(task_id, tool, x, y):
