@@ -28,6 +28,7 @@ R = TypeVar("R")
 WORKER_CRASHED = "worker_crashed"
 ITEM_TIMEOUT = "item_timeout"
 SHUTTING_DOWN = "shutting_down"
+NOT_READY = "not_ready"
 INTERNAL = "internal"
 RESPAWN_BACKOFF_S = (0.5, 1.0, 2.0, 5.0, 10.0)  # waits between failed starts of one slot
 WATCHDOG_PERIOD_S = 0.25  # how often deadlines are checked while a slot thread is blocked in send
@@ -177,6 +178,7 @@ class WorkerPool(Generic[P, R]):
         self._threads: list[threading.Thread] = []
         self._closing = False
         self._stopped = threading.Event()
+        self._last_ready = time.monotonic()  # last time any worker was ready (or the pool started)
 
     # ----------------------------------------------------------------- public
     def start(self) -> None:
@@ -242,9 +244,12 @@ class WorkerPool(Generic[P, R]):
             self._closing = True
             self._work.notify_all()
         end = time.monotonic() + timeout
-        for thread in self._threads:
+        *slots, watchdog = self._threads or [None]
+        for thread in slots:
             thread.join(max(0.0, end - time.monotonic()))
         self._stopped.set()
+        if watchdog is not None:
+            watchdog.join(1.0)
         with self._work:
             leftovers = list(self._pending)
             self._pending.clear()
@@ -387,6 +392,7 @@ class WorkerPool(Generic[P, R]):
         """Kill a worker past its deadline even when its slot thread is blocked writing to it."""
         while not self._stopped.wait(WATCHDOG_PERIOD_S):
             now = time.monotonic()
+            self._fail_if_no_workers(now)
             for slot in self._slots:
                 with self._lock:
                     late = slot.busy and now > slot.deadline + WATCHDOG_PERIOD_S
@@ -394,6 +400,21 @@ class WorkerPool(Generic[P, R]):
                         slot.kill_reason = ITEM_TIMEOUT
                 if late:
                     self._kill(slot, join=False)
+
+    def _fail_if_no_workers(self, now: float) -> None:
+        """Queued items do not wait forever for workers that cannot start: fail them after the start timeout."""
+        with self._lock:
+            if any(slot.ready for slot in self._slots):
+                self._last_ready = now
+                return
+            if now - self._last_ready <= self._config.start_timeout_s or not self._pending:
+                return
+            stranded = list(self._pending)
+            self._pending.clear()
+            reason = next((s.last_error for s in self._slots if s.last_error), "workers not started")
+        for item in stranded:
+            self._deliver(item, self._error_value(
+                NOT_READY, f"no worker could start within {self._config.start_timeout_s:g} s ({reason})"))
 
     def _stop_worker(self, slot: _Slot) -> None:
         if slot.conn is not None:

@@ -347,6 +347,7 @@ class PromptOut(BaseModel):
     task_id: str
     prompt: str
     image: str
+    image_url: str
 
 
 class HealthOut(BaseModel):

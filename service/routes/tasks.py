@@ -88,4 +88,4 @@ async def task_prompt(env: str, task_id: str, runtime: RuntimeDep,
     environment = _env(runtime, env)
     text = _call(environment.prompt, task_id, tool)
     image, _ = _links(env, task_id)
-    return PromptOut(env=env, task_id=task_id, prompt=text, image=image)
+    return PromptOut(env=env, task_id=task_id, prompt=text, image=image, image_url=image)

@@ -1,0 +1,139 @@
+"""The worker pool under faults, over a real server: a killed worker, a hung worker, a full queue, shutdown."""
+
+from __future__ import annotations
+
+import asyncio
+import os
+import signal
+import threading
+import time
+from collections.abc import Iterator
+
+import httpx
+import pytest
+
+from conftest import Server, start_server
+
+BATCH = 256
+ITEM_TIMEOUT_S = 3
+_URL: list[str] = []
+
+
+@pytest.fixture(scope="module")
+def faulty(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Server]:
+    """A server with a short item deadline and a small queue."""
+    srv = start_server(tmp_path_factory.mktemp("pool"), VAORA_ITEM_TIMEOUT_S=str(ITEM_TIMEOUT_S),
+                       VAORA_QUEUE_LIMIT=str(BATCH), VAORA_MAX_BATCH_ITEMS=str(BATCH), VAORA_CHUNK_ITEMS="8")
+    _URL[:] = [srv.url]
+    yield srv
+    srv.stop()
+
+
+TASKS: list[str] = []
+
+
+def _items(seed: int) -> list[dict]:
+    """BATCH distinct actions over many tasks (no two share an outcome-cache key)."""
+    if not TASKS:
+        TASKS.extend(httpx.get(_URL[0] + "/tasks", timeout=30).json()["task_ids"][::10])
+    return [{"task_id": TASKS[(i * 7 + seed) % len(TASKS)], "action": [0.05 + 0.9 * ((i * 37 + seed) % 101) / 100,
+             0.5 + 0.4 * ((i * 11) % 7) / 7, 0.2 + 0.001 * seed]} for i in range(BATCH)]
+
+
+def _post_in_thread(url: str, body: dict) -> tuple[threading.Thread, dict]:
+    box: dict = {}
+
+    def go() -> None:
+        box["response"] = httpx.post(url + "/simulate", json=body, timeout=120)
+
+    thread = threading.Thread(target=go)
+    thread.start()
+    return thread, box
+
+
+def _busy_pid(server: Server, deadline_s: float = 10) -> int:
+    end = time.monotonic() + deadline_s
+    while time.monotonic() < end:
+        busy = [w["pid"] for w in server.readyz()["workers"] if w["busy"] and w["ready"]]
+        if busy:
+            return busy[0]
+        time.sleep(0.01)
+    raise TimeoutError("no worker became busy")
+
+
+def _wait_all_ready(server: Server) -> None:
+    end = time.monotonic() + 120
+    while not server.readyz()["checks"]["pool"]:
+        assert time.monotonic() < end, server.readyz()
+        time.sleep(0.2)
+
+
+def _check_against_reference(server: Server, body: dict, results: list[dict], code: str) -> None:
+    assert len(results) == BATCH
+    errors = [i for i, r in enumerate(results) if "error" in r]
+    assert len(errors) <= 1, [results[i] for i in errors]
+    assert all(results[i]["error"]["code"] == code for i in errors)
+    _wait_all_ready(server)
+    again = httpx.post(server.url + "/simulate", json=body, timeout=120).json()["results"]
+    assert all("error" not in r for r in again)
+    assert [r for i, r in enumerate(results) if i not in errors] == [r for i, r in enumerate(again) if i not in errors]
+
+
+def test_killed_worker_fails_one_item_and_is_replaced(faulty: Server) -> None:
+    body = {"items": _items(1)}
+    thread, box = _post_in_thread(faulty.url, body)
+    pid = _busy_pid(faulty)
+    os.kill(pid, signal.SIGKILL)
+    thread.join(60)
+    assert box["response"].status_code == 200
+    results = box["response"].json()["results"]
+    _check_against_reference(faulty, body, results, "worker_crashed")
+    assert pid not in {w["pid"] for w in faulty.readyz()["workers"]}
+    assert 'vaora_worker_restarts_total{reason="worker_crashed"}' in httpx.get(faulty.url + "/metrics").text
+
+
+def test_hung_worker_misses_its_deadline_and_is_replaced(faulty: Server) -> None:
+    body = {"items": _items(2)}
+    thread, box = _post_in_thread(faulty.url, body)
+    pid = _busy_pid(faulty)
+    os.kill(pid, signal.SIGSTOP)
+    started = time.monotonic()
+    thread.join(60)
+    assert time.monotonic() - started < ITEM_TIMEOUT_S + 10
+    results = box["response"].json()["results"]
+    errors = [r for r in results if "error" in r]
+    assert [e["error"]["code"] for e in errors] in (["item_timeout"], [])
+    if errors:
+        assert errors[0]["error"]["status"] == 504 and "VAORA_ITEM_TIMEOUT_S" in errors[0]["error"]["message"]
+    _check_against_reference(faulty, body, results, "item_timeout")
+
+
+def test_full_queue_answers_429_with_retry_after(faulty: Server) -> None:
+    _wait_all_ready(faulty)
+
+    async def burst() -> list[httpx.Response]:
+        async with httpx.AsyncClient(base_url=faulty.url, timeout=120) as client:
+            return await asyncio.gather(*(client.post("/simulate", json={"items": _items(10 + k)})
+                                          for k in range(4)))
+
+    responses = asyncio.run(burst())
+    codes = sorted(r.status_code for r in responses)
+    assert 200 in codes and 429 in codes, codes
+    for response in responses:
+        if response.status_code == 429:
+            assert int(response.headers["retry-after"]) >= 1
+            assert "VAORA_QUEUE_LIMIT" in response.json()["error"]["message"]
+        else:
+            assert len(response.json()["results"]) == BATCH
+
+
+def test_graceful_shutdown_finishes_accepted_work(faulty: Server) -> None:
+    _wait_all_ready(faulty)
+    thread, box = _post_in_thread(faulty.url, {"items": _items(3)})
+    _busy_pid(faulty)
+    faulty.process.send_signal(signal.SIGTERM)
+    thread.join(60)
+    assert box["response"].status_code == 200
+    assert all("error" not in r for r in box["response"].json()["results"])
+    assert faulty.process.wait(60) in (0, -signal.SIGTERM)  # uvicorn re-raises the signal once drained
+    assert "\"stopped\"" in faulty.log.read_text()
