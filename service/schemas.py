@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from typing import Annotated, Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, model_validator
+from pydantic import BaseModel, ConfigDict, Field, WithJsonSchema, model_validator
 
 from service.errors import ItemError, item_error
 from service.settings import Settings
@@ -218,6 +218,9 @@ class GetRewardIn(_In):
     labels: list[str | dict[str, Any]] | None = None
 
 
+REF_TEMPLATE = "#/components/schemas/{model}"
+
+
 # ------------------------------------------------------------------- answers
 class ErrorOut(BaseModel):
     """Why a request or item failed."""
@@ -256,10 +259,17 @@ class OutcomeOut(BaseModel):
     p_success: float | None
 
 
+def _entries_of(model: str) -> Any:
+    """`list[dict]` at run time (entries come from workers as JSON), documented as `model | ErrorEnvelope`."""
+    schema = {"type": "array", "items": {"anyOf": [{"$ref": REF_TEMPLATE.format(model=model)},
+                                                    {"$ref": REF_TEMPLATE.format(model="ErrorEnvelope")}]}}
+    return Annotated[list[dict[str, Any]], WithJsonSchema(schema)]
+
+
 class SimulateBatchOut(BaseModel):
     """One entry per item, in order: an outcome or `{"error": ...}`."""
 
-    results: list[OutcomeOut | ErrorEnvelope]
+    results: _entries_of("OutcomeOut")
 
 
 class RewardOut(BaseModel):
@@ -286,7 +296,7 @@ class RewardOut(BaseModel):
 class RewardBatchOut(BaseModel):
     """One entry per item, in order: a breakdown or `{"error": ...}`."""
 
-    results: list[RewardOut | ErrorEnvelope]
+    results: _entries_of("RewardOut")
 
 
 class RankedActionOut(BaseModel):
@@ -381,8 +391,6 @@ class ReadyOut(BaseModel):
 
 
 # ------------------------------------------------------------- OpenAPI help
-REF_TEMPLATE = "#/components/schemas/{model}"
-
 
 def request_body(model: type[BaseModel], batch: bool = True) -> dict[str, Any]:
     """`openapi_extra` documenting a body read by hand (one item, or `{"items": [...]}` when `batch`)."""
@@ -410,4 +418,6 @@ def component_schemas(models: tuple[type[BaseModel], ...]) -> dict[str, Any]:
     return out
 
 
-HAND_READ_MODELS: tuple[type[BaseModel], ...] = (SimulateItemIn, RewardItemIn, DqnIn, GetRewardIn)
+HAND_READ_MODELS: tuple[type[BaseModel], ...] = (
+    SimulateItemIn, RewardItemIn, DqnIn, GetRewardIn, OutcomeOut, RewardOut, ErrorEnvelope,
+)

@@ -23,7 +23,7 @@ _URL: list[str] = []
 def faulty(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Server]:
     """A server with a short item deadline and a small queue."""
     srv = start_server(tmp_path_factory.mktemp("pool"), VAORA_ITEM_TIMEOUT_S=str(ITEM_TIMEOUT_S),
-                       VAORA_QUEUE_LIMIT=str(BATCH), VAORA_MAX_BATCH_ITEMS=str(BATCH), VAORA_CHUNK_ITEMS="8")
+                       VAORA_QUEUE_LIMIT=str(BATCH), VAORA_MAX_BATCH_ITEMS=str(BATCH), VAORA_CHUNK_ITEMS="8", VAORA_LOG_LEVEL="INFO")
     _URL[:] = [srv.url]
     yield srv
     srv.stop()

@@ -27,4 +27,4 @@ async def dqn(request: Request, runtime: RuntimeDep) -> DqnOut:
     job = item.to_job(settings)  # type: ignore[union-attr]
     if isinstance(job, ItemError):
         raise ServiceError(job)
-    return DqnOut.model_construct(**only(await run_jobs(runtime, [job])))
+    return DqnOut.model_validate(only(await run_jobs(runtime, [job])))

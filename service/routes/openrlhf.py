@@ -65,4 +65,4 @@ async def get_reward(request: Request, runtime: RuntimeDep) -> GetRewardOut:
     scores = [0.0 if isinstance(r, ItemError) else float(r.value["score"]) for r in results]
     logs = {key: [None if isinstance(r, ItemError) else float(r.value[key]) for r in results] for key in LOGGED}
     errors = [r.to_dict() if isinstance(r, ItemError) else None for r in results]
-    return GetRewardOut.model_construct(rewards=scores, scores=scores, extra_logs=logs, errors=errors)
+    return GetRewardOut.model_validate({"rewards": scores, "scores": scores, "extra_logs": logs, "errors": errors})
