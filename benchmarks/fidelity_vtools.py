@@ -1,6 +1,7 @@
 """Virtual Tools fidelity: our pymunk 7 outcomes against the original Chipmunk-JS engine's.
 
 Usage: python benchmarks/fidelity_vtools.py [--dev ../shared/reference/vtools_dev.jsonl] [--limit N]
+                                            [--engine pymunk|chipmunk-js]
 
 The dev set holds 5,763 human placements in the 18 Original levels, each replayed by the original
 engine (`illegal`, `success`; 20 s). We run each through `VToolsEnvironment.simulate` and print,
@@ -24,7 +25,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 import pymunk  # noqa: E402
 
-from sim.vtools import VToolsEnvironment  # noqa: E402
+from sim.vtools import ENGINES, VToolsEnvironment  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 DEV = ROOT.parent / "shared" / "reference" / "vtools_dev.jsonl"  # beside the repo checkout
@@ -50,10 +51,11 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--dev", type=Path, default=DEV)
     parser.add_argument("--limit", type=int, default=None, help="first N lines only (smoke runs)")
+    parser.add_argument("--engine", choices=ENGINES, default="pymunk")
     args = parser.parse_args()
     rows = [json.loads(line) for line in args.dev.read_text().splitlines() if line.strip()]
     rows = rows[: args.limit] if args.limit else rows
-    env = VToolsEnvironment()
+    env = VToolsEnvironment(args.engine)
     per_level: dict[str, Counter] = defaultdict(Counter)
     start = time.perf_counter()
     for row in rows:
@@ -71,7 +73,7 @@ def main() -> None:
               f"illegal={c[('INVALID', 'INVALID')]}/{s['invalid_n']}")
     s = _shares(total)
     print(json.dumps({
-        "benchmark": "fidelity_vtools", **s,
+        "benchmark": "fidelity_vtools", "engine": args.engine, **s,
         "aims": {"agreement": AIM_AGREEMENT, "successes": AIM_SUCCESSES},
         "met": bool(s["agreement"] >= AIM_AGREEMENT and (s["solved_reproduced"] or 0) >= AIM_SUCCESSES),
         "confusion": {f"{a}->{b}": v for (a, b), v in sorted(total.items())},

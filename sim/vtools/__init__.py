@@ -9,20 +9,29 @@ from sim.outcome import Outcome
 from sim.scene import Scene
 from sim.vtools.levels import SPLITS, TOOL_NAMES, level, task_ids
 from sim.vtools.prompt import prompt_text
-from sim.vtools.rollout import ACTION_SPACES, read_action, run, simulate
+from sim.vtools.rollout import ACTION_SPACES, ENGINES, make_engine, read_action, run, simulate
 from sim.vtools.scenes import scene as level_scene
 from sim.vtools.tools import tool_body
 
 GIF_FRAME_EVERY = 2  # one GIF frame per 0.2 s of game clock (50 ms each: 4x speed)
 
-__all__ = ["TOOL_NAMES", "VToolsEnvironment", "simulate"]
+__all__ = ["ENGINES", "TOOL_NAMES", "VToolsEnvironment", "simulate"]
 
 
 class VToolsEnvironment:
-    """The Virtual Tools game as an `sim.registry.Environment` (task ids are level names)."""
+    """The Virtual Tools game as an `sim.registry.Environment` (task ids are level names).
+
+    `engine` picks the physics: "pymunk" (default; pymunk 7, ~3x the original's speed, 95.9% status
+    agreement with it on the dev set) or "chipmunk-js" (the original game's chipmunk-js 6.1.2 under
+    node: the reference's own outcomes, at its speed). See benchmarks/fidelity_vtools.py.
+    """
 
     name = "vtools"
     action_spaces = ACTION_SPACES
+
+    def __init__(self, engine: str = "pymunk") -> None:
+        self.engine_name = engine
+        self._engine = make_engine(engine)
 
     def task_ids(self, split: str | None = None) -> tuple[str, ...]:
         """The 18 Original levels (None or "original"), or the 10 "validation" levels."""
@@ -40,7 +49,7 @@ class VToolsEnvironment:
         self, task_id: str, action: Sequence[float], action_space: str, tool: str | None = None
     ) -> Outcome:
         """Place `tool` (obj1, obj2, obj3; default obj1) at `action` and run the level for 20 s."""
-        return simulate(task_id, action, action_space, tool)
+        return simulate(task_id, action, action_space, tool, engine=self._engine)
 
     def render_png(
         self, task_id: str, action: Sequence[float] | None = None, action_space: str | None = None,
@@ -57,7 +66,7 @@ class VToolsEnvironment:
         self, task_id: str, action: Sequence[float], action_space: str, tool: str | None = None
     ) -> bytes:
         """The rollout as an animated GIF (the initial scene with the tool when it is INVALID)."""
-        rollout = run(task_id, action, action_space, tool, frame_every=GIF_FRAME_EVERY)
+        rollout = run(task_id, action, action_space, tool, frame_every=GIF_FRAME_EVERY, engine=self._engine)
         if rollout.trace is None:
             return render.gif(rollout.scene, rollout.body, ())
         return render.gif(rollout.scene, rollout.body, rollout.trace.frames)

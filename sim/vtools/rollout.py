@@ -13,11 +13,25 @@ from sim.events import build_outcome
 from sim.outcome import Action, Outcome
 from sim.scene import Body, Scene
 from sim.vtools.scenes import scene as level_scene
-from sim.vtools.tools import check_tool, placement_error, tool_body
+from sim.vtools.jsworld import ChipmunkJsEngine
+from sim.vtools.tools import check_tool, placement_error, tool_body, tool_polygons
 from sim.vtools.world import PymunkEngine, max_steps
 
 ACTION_SPACES = ("world", "pixel")  # world: 600x600 y up; pixel: the prompt's 256x256 image, y down
 MAX_STEPS = max_steps()  # 200 game steps of 0.1 s (js_contexts.py:26 runGW with maxtime 20)
+ENGINES = ("pymunk", "chipmunk-js")  # the default, and the original game's engine under node
+Engine = PymunkEngine | ChipmunkJsEngine
+
+
+def make_engine(name: str) -> Engine:
+    """A rollout engine by name (see ENGINES)."""
+    if name == "pymunk":
+        return PymunkEngine()
+    if name == "chipmunk-js":
+        return ChipmunkJsEngine()
+    raise ValueError(f"unknown vtools engine {name!r}; known: {', '.join(ENGINES)}")
+
+
 ENGINE = PymunkEngine()
 
 
@@ -64,7 +78,7 @@ def read_action(scene: Scene, action: Sequence[float], action_space: str, tool: 
 
 
 def run(task_id: str, action: Sequence[float], action_space: str, tool: str | None = None,
-        frame_every: int = 0) -> Rollout:
+        frame_every: int = 0, engine: Engine = ENGINE) -> Rollout:
     """Read, check and simulate one placement (illegal ones are not simulated)."""
     scene = level_scene(task_id)
     placed = read_action(scene, action, action_space, tool)
@@ -72,7 +86,8 @@ def run(task_id: str, action: Sequence[float], action_space: str, tool: str | No
     body = tool_body(scene, task_id, placed.tool, placed.x, placed.y)
     if reason is not None:
         return Rollout(scene, placed, body, reason, None)
-    trace = ENGINE.rollout(scene, body, MAX_STEPS, frame_every)
+    polys = tool_polygons(task_id, placed.tool, placed.x, placed.y)
+    trace = engine.rollout_polygons(scene, polys, MAX_STEPS, frame_every)
     return Rollout(scene, placed, body, None, trace)
 
 
@@ -85,6 +100,6 @@ def outcome_of(rollout: Rollout) -> Outcome:
 
 
 def simulate(task_id: str, action: Sequence[float], action_space: str = "world",
-             tool: str | None = None) -> Outcome:
+             tool: str | None = None, engine: Engine = ENGINE) -> Outcome:
     """Run one placement and return its Outcome."""
-    return outcome_of(run(task_id, action, action_space, tool))
+    return outcome_of(run(task_id, action, action_space, tool, engine=engine))

@@ -9,7 +9,7 @@ from pymunk._chipmunk_cffi import lib as _cp
 
 from sim.engine import Collision, Frame, Motion, Trace
 from sim.scene import Body, Circle, Scene
-from sim.vtools.geometry import compound_frame
+from sim.vtools.geometry import Poly, compound_frame
 from sim.vtools.scenes import BodyPhysics, GoalRule
 
 STEP_TIME = 0.1  # toolpicker_js.py ToolPicker(basicTimestep=0.1): one game step
@@ -86,8 +86,8 @@ class _Rule:
         elif self.kind == "touch":
             self.tin = 0.0
         elif self.region_shape is not None:
-            # main.js:1172: reset only if the object's centre has left the goal area.
-            if self.region_shape.point_query(shape.body.position).distance > 0:
+            # main.js:1172: reset unless the centre is strictly inside (cp.js Shape.pointQuery: d < 0).
+            if self.region_shape.point_query(shape.body.position).distance >= 0:
                 self.tin = 0.0
 
     def won(self) -> bool:
@@ -195,6 +195,13 @@ class PymunkEngine:
         self, scene: Scene, action_body: Body | None, max_steps: int, frame_every: int = 0
     ) -> Trace:
         """Simulate one rollout (Engine Protocol). Steps are 0.1 s game steps of 11 sub-steps."""
+        polys = None if action_body is None else tuple(tuple(v) for v in action_body.world_vertices())
+        return self.rollout_polygons(scene, polys, max_steps, frame_every)
+
+    def rollout_polygons(
+        self, scene: Scene, polys: tuple[Poly, ...] | None, max_steps: int, frame_every: int = 0
+    ) -> Trace:
+        """Simulate one rollout with the tool given as world polygons, as addTool adds them."""
         physics: tuple[BodyPhysics, ...] = scene.extra["physics"]
         rule_spec: GoalRule = scene.extra["rule"]
         space = _space(scene.extra["gravity"])
@@ -249,8 +256,7 @@ class PymunkEngine:
         space.on_collision(CT_GOAL_OBJECT, CT_REGION, begin=rule.begin, separate=rule.separate)
         contacts = None
         action = None
-        if action_body is not None:
-            polys = tuple(tuple(v) for v in action_body.world_vertices())
+        if polys is not None:
             (gx, gy), mass, moment = compound_frame(polys, TOOL_DENSITY)
             action = pymunk.Body(mass, moment)
             action.position = flip.point((gx, gy))
@@ -260,7 +266,7 @@ class PymunkEngine:
                 ps.friction = TOOL_FRICTION
                 ps.elasticity = TOOL_ELASTICITY
                 ps.collision_type = CT_ACTION
-                index_of[ps] = action_body.index
+                index_of[ps] = len(scene.bodies)
                 space.add(ps)
             walls = {b.index for b in scene.bodies if b.is_wall}
             contacts = _Contacts(index_of, walls, action, flip)
