@@ -1,0 +1,56 @@
+"""`vaora reward` (batch scoring without a server) and `vaora serve`'s settings, run as real commands."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+from service.commands.serve import FLAGS
+from service.settings import Settings
+from service.vaora import score
+from sim import get
+
+ROOT = Path(__file__).resolve().parents[1]
+COMPLETION = "<action>[80, 120, 12]</action>"
+
+
+def test_reward_command_scores_in_order_and_reports_bad_lines(tmp_path: Path) -> None:
+    lines = [
+        json.dumps({"task_id": "00000:000", "completion": COMPLETION, "expert": "sim", "id": 1}),
+        "not json",
+        json.dumps({"task_id": "99999:999", "completion": COMPLETION, "expert": "sim", "id": 3}),
+        json.dumps({"task_id": "00000:000", "completion": 5, "id": 4}),
+        json.dumps({"task_id": "00000:000", "completion": COMPLETION, "expert": "none", "id": 5}),
+    ]
+    source = tmp_path / "in.jsonl"
+    source.write_text("\n".join(lines) + "\n")
+    target = tmp_path / "out.jsonl"
+    run = subprocess.run([sys.executable, "-m", "service.cli", "reward", "--input", str(source), "--output",
+                          str(target), "--workers", "1", "--quiet"], cwd=ROOT, capture_output=True, text=True,
+                         timeout=120)
+    assert run.returncode == 0, run.stderr
+    out = [json.loads(line) for line in target.read_text().splitlines()]
+    assert [o.get("id") for o in out] == [1, None, 3, 4, 5]
+    assert [o.get("error", {}).get("field") for o in out] == [None, "line", "task_id", "completion", None]
+    outcome = get("phyre").simulate("00000:000", [80, 120, 12], "pixel")
+    want = score(COMPLETION, outcome.with_p_success(1.0)).to_dict()
+    assert {k: out[4]["reward"][k] for k in want} == want
+    assert "scored 5 lines, 3 with errors" in run.stderr
+
+
+def test_every_flag_is_a_setting_and_env_vars_are_read(monkeypatch) -> None:
+    fields = set(Settings.model_fields)
+    assert {name for name, _, _ in FLAGS} <= fields
+    monkeypatch.setenv("VAORA_WORKERS", "3")
+    monkeypatch.setenv("VAORA_EXPERT", "none")
+    settings = Settings()
+    assert settings.workers == 3 and settings.expert == "none"
+    assert "workers = 3" in settings.describe()
+
+
+def test_serve_refuses_a_bad_setting() -> None:
+    run = subprocess.run([sys.executable, "-m", "service.cli", "serve", "--workers", "0"], cwd=ROOT,
+                         capture_output=True, text=True, timeout=60)
+    assert run.returncode == 2 and "workers" in run.stderr
