@@ -250,7 +250,7 @@ def _expert_p(name: str, env: str, task_id: str, actions: Any, action_space: str
         mc = expert.mc_p_success
     except (ImportError, AttributeError) as exc:
         raise ExpertUnavailableError(f"expert 'mc' is not available ({exc}); use expert 'sim' or 'none'") from None
-    return np.asarray(mc(task_id, normalized), dtype=np.float64).reshape(-1)
+    return np.asarray([mc(task_id, action) for action in normalized], dtype=np.float64)  # K rollouts each
 
 
 class _Unsupported(Exception):

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import asyncio
 from typing import Any
 
 from fastapi import APIRouter, Query, Response
@@ -15,7 +16,8 @@ from service.work import RenderJob
 router = APIRouter(tags=["tasks"])
 
 
-def _env(runtime: Runtime, name: str) -> Any:
+async def _env(runtime: Runtime, name: str) -> Any:
+    """A loaded environment; a registered one not preloaded (VAORA_ENVS) is loaded now, off the loop."""
     env = runtime.envs.get(name)
     if env is None:
         import sim
@@ -23,8 +25,8 @@ def _env(runtime: Runtime, name: str) -> Any:
         if name not in sim.names():
             raise ServiceError(item_error("unknown_env", "env", f"unknown env {name[:64]!r}; known: "
                                           f"{', '.join(sim.names())}"))
-        raise ServiceError(item_error("not_ready", "env", f"env {name!r} is not loaded by this server "
-                                      f"(VAORA_ENVS={runtime.settings.envs!r})"))
+        env = await asyncio.to_thread(_call, sim.get, name)
+        runtime.envs[name] = env
     return env
 
 
@@ -47,7 +49,7 @@ async def list_tasks(
     split: str | None = Query(None, max_length=64, examples=["cross1-test"]),
 ) -> TaskListOut:
     """All task ids of `env`, or of one `split` (the list `splits` names them)."""
-    environment = _env(runtime, env)
+    environment = await _env(runtime, env)
     ids = _call(environment.task_ids, split)
     return TaskListOut(env=env, split=split, splits=list(environment.splits()), count=len(ids), task_ids=list(ids))
 
@@ -58,7 +60,7 @@ async def get_task(env: str, task_id: str, runtime: RuntimeDep) -> TaskOut:
     """Objects as in an outcome (name, centre, size, bbox, 3x3 label), the goal pair, the description."""
     from sim.events import scene_objects
 
-    environment = _env(runtime, env)
+    environment = await _env(runtime, env)
     scene = _call(environment.scene, task_id)
     names = {body.index: body.name for body in scene.bodies}
     objects = [{"name": o.name, "x": o.x, "y": o.y, "size": o.size, "bbox": list(o.bbox), "label": o.label,
@@ -75,7 +77,7 @@ async def get_task(env: str, task_id: str, runtime: RuntimeDep) -> TaskOut:
             summary="The initial scene as the VLM sees it (256x256 PNG)")
 async def task_image(env: str, task_id: str, runtime: RuntimeDep) -> Response:
     """The PNG, rendered in a worker."""
-    _call(_env(runtime, env).scene, task_id)
+    _call((await _env(runtime, env)).scene, task_id)
     png = only(await run_jobs(runtime, [RenderJob(env, task_id, "png")]))
     return Response(png, media_type="image/png", headers={"Cache-Control": "public, max-age=86400"})
 
@@ -85,7 +87,7 @@ async def task_image(env: str, task_id: str, runtime: RuntimeDep) -> Response:
 async def task_prompt(env: str, task_id: str, runtime: RuntimeDep,
                       tool: str | None = Query(None, max_length=64)) -> PromptOut:
     """The prompt text; `<image>` marks where the scene image (`image`) goes."""
-    environment = _env(runtime, env)
+    environment = await _env(runtime, env)
     text = _call(environment.prompt, task_id, tool)
     image, _ = _links(env, task_id)
     return PromptOut(env=env, task_id=task_id, prompt=text, image=image, image_url=image)
