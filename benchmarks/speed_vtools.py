@@ -6,7 +6,8 @@ Usage: python benchmarks/speed_vtools.py [--per-level 10] [--repeats 3]
 Actions: random legal placements (fixed seed), `--per-level` per level spread over the three tools.
 "Full length" means 200 game steps of 0.1 s (2,200 sub-steps of 0.01 s) with no stop on success,
 as the original engine's throughput is usually quoted; "service" is `VToolsEnvironment.simulate`,
-which stops on success and extracts the Outcome. The reference is the original Chipmunk-JS engine
+which stops on success and extracts the Outcome ("service_chipmunk_js_engine": the same with the
+optional chipmunk-js engine, when node is installed; its CPU time is node's, not counted here). The reference is the original Chipmunk-JS engine
 (tool-games PhysicsGaming under node) on the same placements, when a checkout is given.
 Prints one JSON line with min and median wall seconds of the repeats and rollouts/s, and the
 CPU-time rate (process_time; run under `taskset -c N` for one core).
@@ -19,6 +20,7 @@ import json
 import math
 import os
 import platform
+import shutil
 import statistics
 import subprocess
 import sys
@@ -94,9 +96,9 @@ def time_full(items: list, repeats: int) -> list[float]:
     return times
 
 
-def time_service(items: list, repeats: int) -> list[float]:
+def time_service(items: list, repeats: int, engine: str = "pymunk") -> list[float]:
     """Seconds per pass through the public API (stops on success, Outcome extracted)."""
-    env = VToolsEnvironment()
+    env = VToolsEnvironment(engine)
     times = []
     for _ in range(repeats):
         start, cpu = time.perf_counter(), time.process_time()
@@ -154,6 +156,10 @@ def main() -> None:
         "commit": subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True,
                                  cwd=Path(__file__).resolve().parents[1]).stdout.strip(),
     }
+    if shutil.which("node"):
+        time_service(items[:18], 1, "chipmunk-js")  # start node, warm its JIT
+        wall = [t[0] for t in time_service(items, args.repeats, "chipmunk-js")]  # CPU time is node's
+        result["service_chipmunk_js_engine"] = _stats(wall, len(items))
     if args.reference_node and args.tool_games:
         result["reference_chipmunk_js"] = _stats(
             time_reference(args.reference_node, args.tool_games, items, args.repeats), len(items)
