@@ -31,6 +31,7 @@ SHUTTING_DOWN = "shutting_down"
 NOT_READY = "not_ready"
 INTERNAL = "internal"
 RESPAWN_BACKOFF_S = (0.5, 1.0, 2.0, 5.0, 10.0)  # waits between failed starts of one slot
+IDLE_CHECK_S = 0.5  # how often an idle slot checks that its worker is still alive
 WATCHDOG_PERIOD_S = 0.25  # how often deadlines are checked while a slot thread is blocked in send
 RETRY_AFTER_MAX_S = 60  # cap of the Retry-After estimate
 EWMA_ALPHA = 0.05  # weight of the newest item time in the running mean
@@ -306,17 +307,27 @@ class WorkerPool(Generic[P, R]):
         assert slot.conn is not None
         conn = slot.conn
         while True:
-            chunk = self._take()
-            if chunk is None:
+            chunk = self._take(slot)
+            if not chunk:  # None: drained; []: the idle worker died, respawn it
+                if chunk is not None:
+                    self._note_idle_death(slot)
                 return
             with self._lock:
                 slot.busy = True
                 slot.deadline = time.monotonic() + self._config.item_timeout_s
             try:
                 conn.send([payload for _, _, payload in chunk])
-            except (OSError, ValueError):
-                self._fail_and_requeue(slot, chunk, 0)
+            except OSError:  # dead before it started this chunk: nothing ran, so nothing fails
+                self._requeue(chunk)
+                self._note_idle_death(slot)
                 return
+            except Exception as exc:  # not picklable: every item of the chunk fails, the worker is fine
+                with self._lock:
+                    slot.busy = False
+                    slot.deadline = math.inf
+                for item in chunk:
+                    self._deliver(item, self._error_value(INTERNAL, f"cannot send item: {exc}"))
+                continue
             for k, item in enumerate(chunk):
                 started = time.monotonic()
                 with self._lock:
@@ -339,16 +350,30 @@ class WorkerPool(Generic[P, R]):
                 slot.busy = False
                 slot.deadline = math.inf
 
-    def _take(self) -> list[_Item] | None:
-        """The next chunk (a share of the queue, at most `chunk_items`), or None once draining is done."""
+    def _take(self, slot: _Slot) -> list[_Item] | None:
+        """The next chunk (a share of the queue, at most `chunk_items`); None once drained; [] if the worker died."""
         with self._work:
             while not self._pending:
                 if self._closing or self._stopped.is_set():
                     return None
-                self._work.wait()
+                if slot.process is None or not slot.process.is_alive():
+                    return []
+                self._work.wait(IDLE_CHECK_S)
             share = math.ceil(len(self._pending) / max(1, len(self._slots)))
             size = max(1, min(self._config.chunk_items, share))
             return [self._pending.popleft() for _ in range(min(size, len(self._pending)))]
+
+    def _requeue(self, chunk: list[_Item]) -> None:
+        with self._work:
+            self._pending.extendleft(reversed(chunk))
+            self._work.notify_all()
+
+    def _note_idle_death(self, slot: _Slot) -> None:
+        process = slot.process
+        self._kill(slot)
+        with self._lock:
+            self._restarts[WORKER_CRASHED] = self._restarts.get(WORKER_CRASHED, 0) + 1
+            slot.last_error = f"worker died while idle (exit code {None if process is None else process.exitcode})"
 
     def _fail_and_requeue(self, slot: _Slot, chunk: list[_Item], k: int) -> None:
         """The worker died or hung on chunk[k]: kill it, fail that item, put the rest back in front."""

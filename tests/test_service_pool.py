@@ -108,6 +108,16 @@ def test_hung_worker_misses_its_deadline_and_is_replaced(faulty: Server) -> None
     _check_against_reference(faulty, body, results, "item_timeout")
 
 
+def test_idle_worker_killed_costs_no_item(faulty: Server) -> None:
+    _wait_all_ready(faulty)
+    pid = faulty.readyz()["workers"][0]["pid"]
+    os.kill(pid, signal.SIGKILL)
+    response = httpx.post(faulty.url + "/simulate", json={"items": _items(4)}, timeout=120)
+    assert all("error" not in r for r in response.json()["results"])
+    _wait_all_ready(faulty)
+    assert pid not in {w["pid"] for w in faulty.readyz()["workers"]}
+
+
 def test_full_queue_answers_429_with_retry_after(faulty: Server) -> None:
     _wait_all_ready(faulty)
 
