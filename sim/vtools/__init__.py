@@ -21,9 +21,10 @@ __all__ = ["ENGINES", "TOOL_NAMES", "VToolsEnvironment", "simulate"]
 class VToolsEnvironment:
     """The Virtual Tools game as an `sim.registry.Environment` (task ids are level names).
 
-    `engine` picks the physics: "pymunk" (default; pymunk 7, ~3x the original's speed, 95.9% status
-    agreement with it on the dev set) or "chipmunk-js" (the original game's chipmunk-js 6.1.2 under
-    node: the reference's own outcomes, at its speed). See benchmarks/fidelity_vtools.py.
+    `engine` picks the physics: "pymunk" (default; pymunk 7, ~150 full rollouts/s per core, 95.9%
+    status agreement with the original engine on the 5,763 dev placements, 90.0% of its successes)
+    or "chipmunk-js" (the original game's chipmunk-js 6.1.2 under node: 100% / 100% on the dev set,
+    ~35-40 rollouts/s; needs `node`). See benchmarks/fidelity_vtools.py and speed_vtools.py.
     """
 
     name = "vtools"

@@ -188,7 +188,8 @@ class PymunkEngine:
     that order. On the 5,763 dev placements this engine agrees with the original on 95.9% of
     statuses and reproduces 90.0% of its successes; the original engine with only the order of its
     poly-poly contacts reversed agrees with itself on 96.7% and keeps 93.5% (2,000 placements), so
-    closing the gap needs chipmunk-js's own collision and solver order, not tuning.
+    closing the gap needs chipmunk-js's own collision and solver order, not tuning. For that,
+    `sim.vtools.jsworld.ChipmunkJsEngine` runs chipmunk-js itself (100% on the dev set, ~1/4 the speed).
     """
 
     def rollout(
