@@ -9,7 +9,7 @@ services:
     environment:
       VAORA_WORKERS: "${VAORA_WORKERS:-2}"
       VAORA_EXPERT: "${VAORA_EXPERT:-dqn}"
-      VAORA_QUEUE_LIMIT: "8192"
+      VAORA_QUEUE_LIMIT: "4096"
       VAORA_LOG_LEVEL: "INFO"
     deploy:
       replicas: 3

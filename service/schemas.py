@@ -18,6 +18,9 @@ Expert = Literal["dqn", "mc", "sim", "none"]
 MAX_ACTION_VALUES = 8  # an action is [x, y, r] (PHYRE) or [x, y] (Virtual Tools); more is an error
 MAX_OUTCOME_OBJECTS = 256
 MAX_OUTCOME_EVENTS = 64
+# The MC expert runs MC_K = 16 rollouts per action (expert/mc.py): 256 actions ~ 4k rollouts ~ 12 s on one
+# core, inside the default 30 s item deadline.
+MAX_MC_ACTIONS = 256
 
 SIMULATE_EXAMPLE = {"env": "phyre", "task_id": "00000:000", "action": [0.5, 0.5, 0.5], "action_space": "normalized"}
 COMPLETION_EXAMPLE = (
@@ -195,6 +198,9 @@ class DqnIn(_In):
 
     def to_job(self, settings: Settings) -> DqnJob | ItemError:
         """The pool job, or the limit error."""
+        if self.expert == "mc" and len(self.actions) > MAX_MC_ACTIONS:
+            return item_error("limit_exceeded", "actions", f"actions: {len(self.actions)} given, limit "
+                              f"{MAX_MC_ACTIONS} with expert 'mc' (each costs MC_K rollouts)")
         if len(self.actions) > settings.max_dqn_actions:
             return item_error("limit_exceeded", "actions", f"actions: {len(self.actions)} given, limit "
                               f"{settings.max_dqn_actions} (VAORA_MAX_DQN_ACTIONS)")

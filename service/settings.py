@@ -19,6 +19,9 @@ DEFAULT_MAX_BATCH_ITEMS = 4096
 DEFAULT_MAX_COMPLETION_CHARS = 65_536
 # 4096 items x 64 KiB would be 256 MiB; 16 MiB covers a 512-completion step with 4 KB completions 8x.
 DEFAULT_MAX_BODY_BYTES = 16 * 1024 * 1024
+# ~3 ms per rollout (benchmarks/speed_phyre.py): 4096 queued items are ~6 s of work on 2 cores, so a
+# client is told 429 + Retry-After rather than waiting past a typical 10-30 s client timeout.
+DEFAULT_QUEUE_LIMIT = 4096
 
 
 def default_workers() -> int:
@@ -61,7 +64,7 @@ class Settings(BaseSettings):
     envs: str = "phyre"
     expert: ExpertName = "dqn"
     expert_split: str = "full"
-    queue_limit: int = Field(8192, ge=1)
+    queue_limit: int = Field(DEFAULT_QUEUE_LIMIT, ge=1)
     item_timeout_s: float = Field(30.0, gt=0)
     worker_start_timeout_s: float = Field(120.0, gt=0)
     max_body_bytes: int = Field(DEFAULT_MAX_BODY_BYTES, ge=1024)
