@@ -5,6 +5,7 @@ from __future__ import annotations
 from collections.abc import Callable, Sequence
 from typing import Any
 
+from service import logging as service_logging
 from service.deps import Items, Runtime, run_jobs
 from service.errors import ItemError, ServiceError
 
@@ -40,7 +41,18 @@ async def run_items(
     results = await run_jobs(runtime, jobs, None if key is None else [key(job) for job in jobs])
     for i, result in zip(where, results, strict=True):
         out[i] = result
+    _log_failures(out, items.batch)
     return out
+
+
+def _log_failures(results: Sequence[Any], batch: bool) -> None:
+    """One log line per failed item, named `<request id>:<index>` as the client names it."""
+    log = service_logging.get_logger()
+    request_id = service_logging.REQUEST_ID.get()
+    for i, result in enumerate(results):
+        if isinstance(result, ItemError):
+            log.info("item failed", extra={"fields": {
+                "item": f"{request_id}:{i}" if batch else request_id, "code": result.code, "field": result.field}})
 
 
 def entries(results: Sequence[Any]) -> list[dict[str, Any]]:
