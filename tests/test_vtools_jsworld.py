@@ -37,3 +37,9 @@ def test_deterministic_and_same_outcome_shape(env: VToolsEnvironment) -> None:
 def test_unknown_engine() -> None:
     with pytest.raises(ValueError):
         VToolsEnvironment("box2d")
+
+
+def test_same_outcome_whatever_ran_before(env: VToolsEnvironment) -> None:
+    first = env.simulate("Unbox", [551, 278], "world", "obj1").to_dict()
+    env.simulate("Unsupport", [66, 533], "world", "obj1")
+    assert env.simulate("Unbox", [551, 278], "world", "obj1").to_dict() == first

@@ -144,6 +144,9 @@ function addObject(space, name, o, d) {
 function rollout(req) {
   var d = JSON.parse(JSON.stringify(req.level));
   if (req.polys) d.objects.PLACED = {type: 'Compound', color: 'blue', density: 1, polys: req.polys};  // addTool
+  // Shape ids key contacts (cp.js hashPair(shape.hashid, vertex)), so each rollout starts them
+  // from 0, as a fresh node per placement does: same request, same outcome, whatever ran before.
+  cp.resetShapeIdCounter();
   var space = new cp.Space();
   space.gravity = new cp.v(0, -d.gravity);
   var objects = {}, time = 0, walls = {};
