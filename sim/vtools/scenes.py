@@ -186,7 +186,9 @@ def build_scene(lv: Level) -> Scene:
         env="vtools", task_id=lv.name, width=WORLD_SIZE, height=WORLD_SIZE, bodies=tuple(bodies),
         goal=Goal(rule.objects[0], rule.region, "TOUCHING" if kind == "touch" else "IN"),
         description=lv.text,
-        extra={"physics": tuple(physics), "rule": rule, "gravity": float(world["gravity"])},
+        extra={"physics": tuple(physics), "rule": rule, "gravity": float(world["gravity"]),
+               # js_contexts.py addTool gives the tool no material: main.js takes the world defaults
+               "tool_material": (float(world["defaults"]["friction"]), float(world["defaults"]["elasticity"]))},
     )
 
 

@@ -22,8 +22,6 @@ COLLISION_BIAS = (1 - 0.1) ** 60  # cp.js:3652 collisionBias = pow(1 - 0.1, 60)
 COLLISION_PERSISTENCE = 3  # cp.js:3656 collisionPersistence
 SLEEP_TIME = math.inf  # cp.js:3641 sleepTimeThreshold = Infinity: no sleeping in PhysicsGaming
 TOOL_DENSITY = 1.0  # js_contexts.py:320 addTool: density 1
-TOOL_FRICTION = 0.5  # constants.py / level defaults: the tool takes the world's default friction
-TOOL_ELASTICITY = 0.5  # constants.py / level defaults: and default elasticity
 # The chain event is the goal body's first change of motion once the action body has touched
 # something (as sim/phyre/world.py): sampled after every 0.1 s step, a velocity change departing
 # from the previous step's by more than CHAIN_JERK px/s (free fall, 22 px/s per step, and rest both
@@ -52,7 +50,7 @@ def max_steps() -> int:
 class _Rule:
     """main.js `PGCond_SpecificInGoal`, `PGCond_ManyInGoal`, `PGCond_SpecificTouch` timers."""
 
-    __slots__ = ("kind", "duration", "names", "region_shape", "time", "tin", "inside")
+    __slots__ = ("kind", "duration", "region_shape", "time", "tin", "inside")
 
     def __init__(self, rule: GoalRule, region_shape: pymunk.Shape | None) -> None:
         self.kind = rule.kind
@@ -264,8 +262,7 @@ class PymunkEngine:
             space.add(action)
             for poly in polys:
                 ps = pymunk.Poly(action, flip.local(tuple((x - gx, y - gy) for x, y in poly)))
-                ps.friction = TOOL_FRICTION
-                ps.elasticity = TOOL_ELASTICITY
+                ps.friction, ps.elasticity = scene.extra["tool_material"]
                 ps.collision_type = CT_ACTION
                 index_of[ps] = len(scene.bodies)
                 space.add(ps)
