@@ -174,6 +174,7 @@ class RewardItemIn(_In):
         return RewardJob(
             completion=self.completion, expert=expert, config=config, env=self.env, task_id=self.task_id,
             tool=self.tool, outcome=None if self.outcome is None else self.outcome.model_dump(),
+            expert_is_default=self.expert is None,
         )
 
 

@@ -10,7 +10,6 @@ from typing import Any, ClassVar
 
 from service.errors import ItemError, from_sim_error, item_error
 
-NO_EXPERT_ENVS: dict[str, str] = {}  # env -> why the learned experts do not cover it (filled at preload)
 EXPERT_ENVS = ("phyre",)  # the shipped expert is trained on PHYRE (issue 5)
 POSITION_SCALE = 255.0  # PHYRE normalised -> pixel centre: x_f = a * 255 (`phyre/action_mappers.py:141-156`)
 
@@ -79,6 +78,7 @@ class RewardJob:
     task_id: str | None = None
     tool: str | None = None
     outcome: dict[str, Any] | None = None
+    expert_is_default: bool = False  # the item named no expert: an env the learned experts do not cover uses "sim"
 
 
 @dataclass(frozen=True, slots=True)
@@ -291,9 +291,12 @@ def _reward(job: RewardJob) -> Done | ItemError:
         else:
             outcome, hit = _outcome(env, job.task_id, action, "pixel", job.tool)
             rollouts, hits = int(not hit), int(hit)
+    expert_name = job.expert or "dqn"
+    if job.expert_is_default and expert_name in ("dqn", "mc") and env_name not in EXPERT_ENVS:
+        expert_name = "sim"
     if job.expert is not None or job.outcome is None:
         try:
-            outcome = outcome.with_p_success(_p_of(job.expert or "dqn", env_name, outcome, action))
+            outcome = outcome.with_p_success(_p_of(expert_name, env_name, outcome, action))
         except _Unsupported as exc:
             return item_error("expert_unsupported", "expert", str(exc))
     try:
@@ -303,7 +306,7 @@ def _reward(job: RewardJob) -> Done | ItemError:
     value = breakdown.to_dict()
     value["status"] = outcome.action_status
     value["invalid_reason"] = outcome.invalid_reason
-    value["expert"] = job.expert if job.expert is not None or job.outcome is None else "outcome"
+    value["expert"] = expert_name if job.expert is not None or job.outcome is None else "outcome"
     return Done(value, rollouts=rollouts, cache_hits=hits)
 
 

@@ -220,3 +220,12 @@ def test_limits_name_the_limit(http: httpx.Client) -> None:
     assert response.status_code == 413 and "VAORA_MAX_BATCH_ITEMS" in response.json()["error"]["message"]
     assert http.get("/nowhere").status_code == 404
     assert http.delete("/reward").status_code == 405
+
+
+def test_other_env_without_expert_uses_sim(http: httpx.Client) -> None:
+    level = http.get("/tasks", params={"env": "vtools"}).json()["task_ids"][0]
+    item = {"env": "vtools", "task_id": level, "completion": "<action>[128, 40, 10]</action>"}
+    got = http.post("/reward", json=item).json()
+    assert got["expert"] == "sim" and got["status"] in {"SOLVED", "NOT_SOLVED", "INVALID"}
+    refused = http.post("/reward", json={**item, "expert": "dqn"})
+    assert refused.status_code == 422 and refused.json()["error"]["code"] == "expert_unsupported"
