@@ -44,7 +44,8 @@ TEMPLATE = (
     "the bar deflects it on the way.</causal_actions_reasoning>\n<causal_actions_answer>\n"
     "[RED BALL] will PUSH the [GREEN BALL] to the RIGHT at [90, 181].\n"
     "[GREEN BALL] will move RIGHT.\n</causal_actions_answer>\n"
-    "<placement_reasoning>Above and left of the green ball, in the upper half of the scene.</placement_reasoning>\n"
+    "<placement_reasoning>Above and left of the green ball, in the upper half of the scene."
+    "</placement_reasoning>\n"
     "<placement_answer>\n[RED BALL] is located at the [TOP-LEFT] of the [GREEN BALL].\n"
     "[RED BALL] is located at the [TOP] of the [WHOLE SCENE].\n</placement_answer>\n"
     "<action>\n[{x}, {y}, {r}]\n</action>"
@@ -66,8 +67,14 @@ def step_items(tasks: list[str], repeat: int, kind: str, expert: str) -> list[di
             j = k if kind == "unique" else k % GRPO_DISTINCT
             h = (SEED + 7919 * repeat + 104729 * t + 1299709 * j) % 2**31
             x, y, r = 10 + h % 236, 10 + (h // 236) % 160, 4 + (h // 37760) % 24
-            items.append({"env": "phyre", "task_id": task, "expert": expert,
-                          "completion": TEMPLATE.format(x=x, y=y, r=r)})
+            items.append(
+                {
+                    "env": "phyre",
+                    "task_id": task,
+                    "expert": expert,
+                    "completion": TEMPLATE.format(x=x, y=y, r=r),
+                }
+            )
     return items
 
 
@@ -82,10 +89,21 @@ def _free_port() -> int:
 def start_server(workers: int, expert: str) -> tuple[str, subprocess.Popen]:
     """`vaora serve` on a free port, waited for."""
     port = _free_port()
-    env = {**os.environ, "VAORA_PORT": str(port), "VAORA_HOST": "127.0.0.1", "VAORA_WORKERS": str(workers),
-           "VAORA_EXPERT": expert, "VAORA_LOG_LEVEL": "WARNING"}
-    proc = subprocess.Popen([sys.executable, "-m", "service.cli", "serve"], cwd=ROOT, env=env,
-                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    env = {
+        **os.environ,
+        "VAORA_PORT": str(port),
+        "VAORA_HOST": "127.0.0.1",
+        "VAORA_WORKERS": str(workers),
+        "VAORA_EXPERT": expert,
+        "VAORA_LOG_LEVEL": "WARNING",
+    }
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "service.cli", "serve"],
+        cwd=ROOT,
+        env=env,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
     url = f"http://127.0.0.1:{port}"
     deadline = time.monotonic() + 180
     while time.monotonic() < deadline:
@@ -124,7 +142,9 @@ def inproc_step(pool: object, items: list[dict]) -> float:
     return seconds
 
 
-async def concurrency(url: str, clients: int, seconds: float, group: int, tasks: list[str], expert: str) -> dict:
+async def concurrency(
+    url: str, clients: int, seconds: float, group: int, tasks: list[str], expert: str
+) -> dict:
     """C clients posting groups of `group` completions for `seconds`: completions/s, p50/p99 latency."""
     latencies: list[float] = []
     done = 0
@@ -134,7 +154,9 @@ async def concurrency(url: str, clients: int, seconds: float, group: int, tasks:
         nonlocal done
         n = 0
         while time.perf_counter() < stop:
-            items = step_items([tasks[(c * 13 + n) % len(tasks)]], 1000 + c * 100_000 + n, "unique", expert)[:group]
+            items = step_items([tasks[(c * 13 + n) % len(tasks)]], 1000 + c * 100_000 + n, "unique", expert)[
+                :group
+            ]
             started = time.perf_counter()
             response = await client.post("/reward", json={"items": items})
             latencies.append(time.perf_counter() - started)
@@ -148,22 +170,26 @@ async def concurrency(url: str, clients: int, seconds: float, group: int, tasks:
         await asyncio.gather(*(client_loop(c, client) for c in range(clients)))
         elapsed = time.perf_counter() - started
     latencies.sort()
-    return {"clients": clients, "completions_per_s": round(done / elapsed, 1),
-            "p50_ms": round(1000 * latencies[len(latencies) // 2], 1),
-            "p99_ms": round(1000 * latencies[min(len(latencies) - 1, int(0.99 * len(latencies)))], 1),
-            "requests": len(latencies)}
+    return {
+        "clients": clients,
+        "completions_per_s": round(done / elapsed, 1),
+        "p50_ms": round(1000 * latencies[len(latencies) // 2], 1),
+        "p99_ms": round(1000 * latencies[min(len(latencies) - 1, int(0.99 * len(latencies)))], 1),
+        "requests": len(latencies),
+    }
 
 
 def _commit() -> str:
     try:
-        return subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=ROOT, capture_output=True,
-                              text=True).stdout.strip()
+        return subprocess.run(
+            ["git", "rev-parse", "--short", "HEAD"], cwd=ROOT, capture_output=True, text=True
+        ).stdout.strip()
     except OSError:
         return "unknown"
 
 
 async def main_async(args: argparse.Namespace, url: str, pool: object) -> dict:
-    """Steps over HTTP and in-process, interleaved repeat by repeat (same load on the machine), then concurrency."""
+    """HTTP and in-process steps, interleaved repeat by repeat (same machine load); then concurrency."""
     tasks = _task_ids()
     out: dict = {"steps": {}}
     async with httpx.AsyncClient(base_url=url, timeout=120) as client:
@@ -176,13 +202,16 @@ async def main_async(args: argparse.Namespace, url: str, pool: object) -> dict:
                 inproc_times.append(inproc_step(pool, step_items(tasks, 2 * r + 1, kind, args.expert)))
             h, i = statistics.median(http_times), statistics.median(inproc_times)
             out["steps"][kind] = {
-                "http_s_min": round(min(http_times), 3), "http_s_median": round(h, 3),
-                "inproc_s_min": round(min(inproc_times), 3), "inproc_s_median": round(i, 3),
+                "http_s_min": round(min(http_times), 3),
+                "http_s_median": round(h, 3),
+                "inproc_s_min": round(min(inproc_times), 3),
+                "inproc_s_median": round(i, 3),
                 "http_over_inproc_throughput": round(i / h, 3),
                 "completions_per_s_http": round(STEP_TASKS * GROUP / h, 1),
             }
-    out["concurrency"] = [await concurrency(url, c, args.seconds, args.group, tasks, args.expert)
-                          for c in (1, 8, 64)]
+    out["concurrency"] = [
+        await concurrency(url, c, args.seconds, args.group, tasks, args.expert) for c in (1, 8, 64)
+    ]
     return out
 
 
@@ -193,7 +222,9 @@ def main() -> None:
     parser.add_argument("--expert", default="sim", choices=("dqn", "mc", "sim", "none"))
     parser.add_argument("--repeats", type=int, default=5)
     parser.add_argument("--seconds", type=float, default=10.0, help="per concurrency level")
-    parser.add_argument("--group", type=int, default=GROUP, help="completions per request in the concurrency runs")
+    parser.add_argument(
+        "--group", type=int, default=GROUP, help="completions per request in the concurrency runs"
+    )
     args = parser.parse_args()
 
     from service.app import build_pool
@@ -215,12 +246,20 @@ def main() -> None:
             proc.terminate()
             proc.wait(60)
         pool.close()
-    result.update({
-        "benchmark": "load", "step_completions": STEP_TASKS * GROUP, "workers": args.workers,
-        "expert": args.expert, "repeats": args.repeats, "machine": platform.machine(),
-        "cpus": os.cpu_count(), "python": platform.python_version(), "commit": _commit(),
-        "load_avg_1m": round(os.getloadavg()[0], 2),
-    })
+    result.update(
+        {
+            "benchmark": "load",
+            "step_completions": STEP_TASKS * GROUP,
+            "workers": args.workers,
+            "expert": args.expert,
+            "repeats": args.repeats,
+            "machine": platform.machine(),
+            "cpus": os.cpu_count(),
+            "python": platform.python_version(),
+            "commit": _commit(),
+            "load_avg_1m": round(os.getloadavg()[0], 2),
+        }
+    )
     print(json.dumps(result))
 
 

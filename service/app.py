@@ -32,8 +32,8 @@ REQUEST_ID_OK = re.compile(r"^[A-Za-z0-9._:\-]{1,128}$")  # echoed in headers an
 DRAIN_FACTOR = 8  # an over-limit body up to 8x the limit is read and dropped so the client sees the 413
 API_DESCRIPTION = (
     "VAORA rewards as a service: simulate actions, score completions, ask the expert. "
-    "Item endpoints take one item or `{\"items\": [...]}` and answer in input order; a failed item is "
-    "`{\"error\": {code, field, message, status}}`. See docs/api.md."
+    'Item endpoints take one item or `{"items": [...]}` and answer in input order; a failed item is '
+    '`{"error": {code, field, message, status}}`. See docs/api.md.'
 )
 
 
@@ -65,8 +65,10 @@ class EdgeMiddleware:
         async def send_with_id(message: Message) -> None:
             if message["type"] == "http.response.start":
                 status["code"], status["started"] = message["status"], True
-                message["headers"] = [*message.get("headers", []),
-                                      (REQUEST_ID_HEADER.encode(), request_id.encode())]
+                message["headers"] = [
+                    *message.get("headers", []),
+                    (REQUEST_ID_HEADER.encode(), request_id.encode()),
+                ]
             await send(message)
 
         seen = 0
@@ -99,9 +101,17 @@ class EdgeMiddleware:
             route = scope.get("route")
             path = getattr(route, "path", None) or "unmatched"
             self.metrics.observe_request(path, scope.get("method", ""), int(status["code"]), seconds)
-            self.log.info("request", extra={"fields": {
-                "method": scope.get("method"), "path": scope.get("path"), "status": status["code"],
-                "ms": round(seconds * 1000, 2)}})
+            self.log.info(
+                "request",
+                extra={
+                    "fields": {
+                        "method": scope.get("method"),
+                        "path": scope.get("path"),
+                        "status": status["code"],
+                        "ms": round(seconds * 1000, 2),
+                    }
+                },
+            )
             service_logging.REQUEST_ID.reset(token)
 
     async def _drain(self, receive: Receive, seen: int) -> None:
@@ -115,8 +125,11 @@ class EdgeMiddleware:
             more = message.get("more_body", False)
 
     async def _too_large(self, send: Send, size: int) -> None:
-        error = item_error("limit_exceeded", "body", f"body: more than {self.limit} bytes "
-                           f"(at least {size} sent); limit VAORA_MAX_BODY_BYTES")
+        error = item_error(
+            "limit_exceeded",
+            "body",
+            f"body: more than {self.limit} bytes (at least {size} sent); limit VAORA_MAX_BODY_BYTES",
+        )
         response = _error_response(error)
         response.headers["connection"] = "close"
         await response({"type": "http"}, _no_receive, send)
@@ -142,14 +155,18 @@ def _install_error_handlers(app: FastAPI) -> None:
     @app.exception_handler(RequestValidationError)
     async def _validation(_: Request, exc: RequestValidationError) -> JSONResponse:
         errors = [{k: v for k, v in e.items() if k in ("loc", "msg", "type")} for e in exc.errors()]
-        loc_free = [{**e, "loc": tuple(p for p in e.get("loc", ()) if p not in ("query", "path"))} for e in errors]
+        loc_free = [
+            {**e, "loc": tuple(p for p in e.get("loc", ()) if p not in ("query", "path"))} for e in errors
+        ]
         return _error_response(from_validation_errors(loc_free))
 
     @app.exception_handler(StarletteHTTPException)
     async def _http(_: Request, exc: StarletteHTTPException) -> JSONResponse:
         code = {404: "not_found", 405: "method_not_allowed"}.get(exc.status_code, "invalid")
         error = ItemError(code=code, field="path", message=str(exc.detail))
-        return JSONResponse({"error": {**error.to_dict(), "status": exc.status_code}}, status_code=exc.status_code)
+        return JSONResponse(
+            {"error": {**error.to_dict(), "status": exc.status_code}}, status_code=exc.status_code
+        )
 
     @app.exception_handler(Exception)
     async def _internal(_: Request, exc: Exception) -> JSONResponse:
@@ -171,12 +188,15 @@ def _load_envs(names: tuple[str, ...]) -> dict[str, Any]:
 def build_pool(settings: Settings) -> WorkerPool:
     """The worker pool the settings describe (not started)."""
     config = PoolConfig(
-        workers=settings.workers, item_timeout_s=settings.item_timeout_s,
-        start_timeout_s=settings.worker_start_timeout_s, queue_limit=settings.queue_limit,
+        workers=settings.workers,
+        item_timeout_s=settings.item_timeout_s,
+        start_timeout_s=settings.worker_start_timeout_s,
+        queue_limit=settings.queue_limit,
         chunk_items=settings.chunk_items,
     )
-    spec = WorkerSpec(envs=settings.env_names(), expert_split=settings.expert_split,
-                      cache_size=settings.outcome_cache_size)
+    spec = WorkerSpec(
+        envs=settings.env_names(), expert_split=settings.expert_split, cache_size=settings.outcome_cache_size
+    )
     return WorkerPool(run_job, pool_error, config, init_worker, (spec,))
 
 
@@ -212,9 +232,12 @@ def create_app(settings: Settings | None = None) -> FastAPI:
 
     def openapi() -> dict[str, Any]:
         if app.openapi_schema is None:
-            schema = get_openapi(title=app.title, version=app.version, description=app.description,
-                                 routes=app.routes)
-            schema.setdefault("components", {}).setdefault("schemas", {}).update(component_schemas(HAND_READ_MODELS))
+            schema = get_openapi(
+                title=app.title, version=app.version, description=app.description, routes=app.routes
+            )
+            schema.setdefault("components", {}).setdefault("schemas", {}).update(
+                component_schemas(HAND_READ_MODELS)
+            )
             app.openapi_schema = schema
         return app.openapi_schema
 

@@ -80,13 +80,18 @@ def split_items(body: Any, model: type[M], settings: Settings) -> Items[M]:
         if not isinstance(raw, list):
             raise ServiceError(item_error("invalid", "items", "items: must be a list of objects"))
         if len(raw) > settings.max_batch_items:
-            raise ServiceError(item_error(
-                "limit_exceeded", "items",
-                f"items: {len(raw)} given, limit {settings.max_batch_items} (VAORA_MAX_BATCH_ITEMS)",
-            ))
+            raise ServiceError(
+                item_error(
+                    "limit_exceeded",
+                    "items",
+                    f"items: {len(raw)} given, limit {settings.max_batch_items} (VAORA_MAX_BATCH_ITEMS)",
+                )
+            )
         return Items(True, [_validate(model, obj, ("items", i)) for i, obj in enumerate(raw)])
     if not isinstance(body, dict):
-        raise ServiceError(item_error("invalid", "body", "body: must be a JSON object (one item or {\"items\": [...]})"))
+        raise ServiceError(
+            item_error("invalid", "body", 'body: must be a JSON object (one item or {"items": [...]})')
+        )
     item = _validate(model, body, ())
     if isinstance(item, ItemError):
         raise ServiceError(item)
@@ -109,7 +114,9 @@ async def run_jobs(runtime: Runtime, jobs: Sequence[Any], keys: Sequence[Any] | 
     try:
         future = runtime.pool.submit(jobs, keys)
     except QueueFullError as exc:
-        raise ServiceError(item_error("queue_full", "request", str(exc)), retry_after=exc.retry_after) from None
+        raise ServiceError(
+            item_error("queue_full", "request", str(exc)), retry_after=exc.retry_after
+        ) from None
     except PoolClosedError as exc:
         raise ServiceError(item_error("shutting_down", "request", str(exc)), retry_after=1) from None
     results = await asyncio.wrap_future(future)

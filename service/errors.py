@@ -72,8 +72,10 @@ def sim_error_code(exc: Exception) -> str:
     from sim.errors import BadActionError, UnknownEnvironmentError, UnknownSplitError, UnknownTaskError
 
     for cls, code in (
-        (UnknownEnvironmentError, "unknown_env"), (UnknownTaskError, "unknown_task"),
-        (UnknownSplitError, "unknown_split"), (BadActionError, "bad_action"),
+        (UnknownEnvironmentError, "unknown_env"),
+        (UnknownTaskError, "unknown_task"),
+        (UnknownSplitError, "unknown_split"),
+        (BadActionError, "bad_action"),
     ):
         if isinstance(exc, cls):
             return code
@@ -93,7 +95,10 @@ def from_validation_errors(errors: list[dict[str, Any]], prefix: tuple[Any, ...]
     loc = tuple(part for part in (*prefix, *first.get("loc", ())) if part != "body")
     field = ".".join(str(part) for part in loc) or "body"
     message = str(first.get("msg", "invalid value"))
-    code = "completion_too_long" if loc[-1:] == ("completion",) and first.get("type") == "string_too_long" \
+    code = (
+        "completion_too_long"
+        if loc[-1:] == ("completion",) and first.get("type") == "string_too_long"
         else "invalid"
+    )
     more = f" (and {len(errors) - 1} more)" if len(errors) > 1 else ""
     return item_error(code, field, f"{field}: {message}{more}")

@@ -23,12 +23,17 @@ class _PoolCollector(Collector):
 
     def collect(self) -> Iterator[Any]:
         stats = self._stats()
-        yield GaugeMetricFamily("vaora_queue_depth", "Items accepted and waiting for a worker", value=stats.queued)
+        yield GaugeMetricFamily(
+            "vaora_queue_depth", "Items accepted and waiting for a worker", value=stats.queued
+        )
         yield GaugeMetricFamily("vaora_items_in_flight", "Items running in workers", value=stats.in_flight)
         yield GaugeMetricFamily("vaora_workers", "Worker slots", value=len(stats.workers))
-        yield GaugeMetricFamily("vaora_workers_ready", "Workers preloaded and alive",
-                                value=sum(w.ready for w in stats.workers))
-        restarts = CounterMetricFamily("vaora_worker_restarts", "Workers replaced, by reason", labels=["reason"])
+        yield GaugeMetricFamily(
+            "vaora_workers_ready", "Workers preloaded and alive", value=sum(w.ready for w in stats.workers)
+        )
+        restarts = CounterMetricFamily(
+            "vaora_worker_restarts", "Workers replaced, by reason", labels=["reason"]
+        )
         for reason, count in sorted(stats.restarts.items()):
             restarts.add_metric([reason], count)
         yield restarts
@@ -39,15 +44,26 @@ class Metrics:
 
     def __init__(self) -> None:
         self.registry = CollectorRegistry()
-        self.requests = Counter("vaora_requests", "HTTP requests", ["route", "method", "status"],
-                                registry=self.registry)
-        self.latency = Histogram("vaora_request_seconds", "HTTP request latency", ["route"],
-                                 buckets=LATENCY_BUCKETS, registry=self.registry)
-        self.items = Counter("vaora_items", "Items answered, by kind and result code", ["kind", "result"],
-                             registry=self.registry)
+        self.requests = Counter(
+            "vaora_requests", "HTTP requests", ["route", "method", "status"], registry=self.registry
+        )
+        self.latency = Histogram(
+            "vaora_request_seconds",
+            "HTTP request latency",
+            ["route"],
+            buckets=LATENCY_BUCKETS,
+            registry=self.registry,
+        )
+        self.items = Counter(
+            "vaora_items",
+            "Items answered, by kind and result code",
+            ["kind", "result"],
+            registry=self.registry,
+        )
         self.rollouts = Counter("vaora_rollouts", "Simulator rollouts run", registry=self.registry)
-        self.cache_hits = Counter("vaora_outcome_cache_hits", "Outcomes served from a worker's cache",
-                                  registry=self.registry)
+        self.cache_hits = Counter(
+            "vaora_outcome_cache_hits", "Outcomes served from a worker's cache", registry=self.registry
+        )
 
     def watch_pool(self, stats: Callable[[], PoolStats]) -> None:
         """Export the pool's queue depth, workers and restarts at scrape time."""

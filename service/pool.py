@@ -123,8 +123,11 @@ _Item = tuple[_Batch, int, Any]
 
 
 def _worker_main(
-    conn: Connection, fn: Callable[[Any], Any], error_value: Callable[[str, str], Any],
-    initializer: Callable[..., dict[str, Any] | None] | None, initargs: tuple[Any, ...],
+    conn: Connection,
+    fn: Callable[[Any], Any],
+    error_value: Callable[[str, str], Any],
+    initializer: Callable[..., dict[str, Any] | None] | None,
+    initargs: tuple[Any, ...],
 ) -> None:
     """A worker process: preload, say ready, then answer each chunk one result per item."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C reaches the whole group; the parent drains us
@@ -159,8 +162,12 @@ class WorkerPool(Generic[P, R]):
     """
 
     def __init__(
-        self, fn: Callable[[P], R], error_value: Callable[[str, str], R], config: PoolConfig,
-        initializer: Callable[..., dict[str, Any] | None] | None = None, initargs: tuple[Any, ...] = (),
+        self,
+        fn: Callable[[P], R],
+        error_value: Callable[[str, str], R],
+        config: PoolConfig,
+        initializer: Callable[..., dict[str, Any] | None] | None = None,
+        initargs: tuple[Any, ...] = (),
     ) -> None:
         self._fn = fn
         self._error_value = error_value
@@ -185,8 +192,9 @@ class WorkerPool(Generic[P, R]):
     def start(self) -> None:
         """Start every worker slot (returns at once; `stats().ready` tells when all are preloaded)."""
         for slot in self._slots:
-            thread = threading.Thread(target=self._run_slot, args=(slot,), name=f"pool-slot-{slot.index}",
-                                      daemon=True)
+            thread = threading.Thread(
+                target=self._run_slot, args=(slot,), name=f"pool-slot-{slot.index}", daemon=True
+            )
             thread.start()
             self._threads.append(thread)
         watchdog = threading.Thread(target=self._watchdog, name="pool-watchdog", daemon=True)
@@ -217,7 +225,8 @@ class WorkerPool(Generic[P, R]):
             if self._accepted + n > self._config.queue_limit:
                 raise QueueFullError(
                     f"queue full: {self._accepted} items waiting, limit {self._config.queue_limit} "
-                    f"(VAORA_QUEUE_LIMIT)", self._retry_after_locked(),
+                    f"(VAORA_QUEUE_LIMIT)",
+                    self._retry_after_locked(),
                 )
             self._pending.extend((batch, i, payloads[i]) for i in order)
             self._accepted += n
@@ -229,14 +238,23 @@ class WorkerPool(Generic[P, R]):
         with self._lock:
             workers = tuple(
                 WorkerState(
-                    slot=s.index, pid=None if s.process is None else s.process.pid, ready=s.ready,
-                    busy=s.busy, items_done=s.items_done, info=dict(s.info), last_error=s.last_error,
+                    slot=s.index,
+                    pid=None if s.process is None else s.process.pid,
+                    ready=s.ready,
+                    busy=s.busy,
+                    items_done=s.items_done,
+                    info=dict(s.info),
+                    last_error=s.last_error,
                 )
                 for s in self._slots
             )
             return PoolStats(
-                workers=workers, queued=len(self._pending), in_flight=self._accepted - len(self._pending),
-                restarts=dict(self._restarts), items_done=self._items_done, closing=self._closing,
+                workers=workers,
+                queued=len(self._pending),
+                in_flight=self._accepted - len(self._pending),
+                restarts=dict(self._restarts),
+                items_done=self._items_done,
+                closing=self._closing,
             )
 
     def close(self, timeout: float = 30.0) -> None:
@@ -255,7 +273,9 @@ class WorkerPool(Generic[P, R]):
             leftovers = list(self._pending)
             self._pending.clear()
         for item in leftovers:
-            self._deliver(item, self._error_value(SHUTTING_DOWN, "the service shut down before this item ran"))
+            self._deliver(
+                item, self._error_value(SHUTTING_DOWN, "the service shut down before this item ran")
+            )
         for slot in self._slots:
             self._kill(slot)
 
@@ -280,8 +300,10 @@ class WorkerPool(Generic[P, R]):
     def _spawn(self, slot: _Slot) -> bool:
         parent, child = self._ctx.Pipe(duplex=True)
         process = self._ctx.Process(
-            target=_worker_main, args=(child, self._fn, self._error_value, self._initializer, self._initargs),
-            name=f"vaora-worker-{slot.index}", daemon=True,
+            target=_worker_main,
+            args=(child, self._fn, self._error_value, self._initializer, self._initargs),
+            name=f"vaora-worker-{slot.index}",
+            daemon=True,
         )
         process.start()
         child.close()
@@ -351,7 +373,7 @@ class WorkerPool(Generic[P, R]):
                 slot.deadline = math.inf
 
     def _take(self, slot: _Slot) -> list[_Item] | None:
-        """The next chunk (a share of the queue, at most `chunk_items`); None once drained; [] if the worker died."""
+        """The next chunk (a share of the queue, at most `chunk_items`); None: drained; []: worker died."""
         with self._work:
             while not self._pending:
                 if self._closing or self._stopped.is_set():
@@ -373,7 +395,9 @@ class WorkerPool(Generic[P, R]):
         self._kill(slot)
         with self._lock:
             self._restarts[WORKER_CRASHED] = self._restarts.get(WORKER_CRASHED, 0) + 1
-            slot.last_error = f"worker died while idle (exit code {None if process is None else process.exitcode})"
+            slot.last_error = (
+                f"worker died while idle (exit code {None if process is None else process.exitcode})"
+            )
 
     def _fail_and_requeue(self, slot: _Slot, chunk: list[_Item], k: int) -> None:
         """The worker died or hung on chunk[k]: kill it, fail that item, put the rest back in front."""
@@ -384,11 +408,13 @@ class WorkerPool(Generic[P, R]):
         with self._work:
             self._restarts[reason] = self._restarts.get(reason, 0) + 1
             slot.last_error = f"{reason} (exit code {code})"
-            self._pending.extendleft(reversed(chunk[k + 1:]))
+            self._pending.extendleft(reversed(chunk[k + 1 :]))
             self._work.notify_all()
         if reason == ITEM_TIMEOUT:
-            message = (f"the worker did not finish this item within {self._config.item_timeout_s:g} s "
-                       f"(VAORA_ITEM_TIMEOUT_S); it was replaced")
+            message = (
+                f"the worker did not finish this item within {self._config.item_timeout_s:g} s "
+                f"(VAORA_ITEM_TIMEOUT_S); it was replaced"
+            )
         else:
             message = f"the worker running this item died (exit code {code}); it was replaced"
         self._deliver(chunk[k], self._error_value(reason, message))
@@ -427,7 +453,7 @@ class WorkerPool(Generic[P, R]):
                     self._kill(slot, join=False)
 
     def _fail_if_no_workers(self, now: float) -> None:
-        """Queued items do not wait forever for workers that cannot start: fail them after the start timeout."""
+        """Fail queued items once no worker has been able to start for the start timeout."""
         with self._lock:
             if any(slot.ready for slot in self._slots):
                 self._last_ready = now
@@ -438,8 +464,12 @@ class WorkerPool(Generic[P, R]):
             self._pending.clear()
             reason = next((s.last_error for s in self._slots if s.last_error), "workers not started")
         for item in stranded:
-            self._deliver(item, self._error_value(
-                NOT_READY, f"no worker could start within {self._config.start_timeout_s:g} s ({reason})"))
+            self._deliver(
+                item,
+                self._error_value(
+                    NOT_READY, f"no worker could start within {self._config.start_timeout_s:g} s ({reason})"
+                ),
+            )
 
     def _stop_worker(self, slot: _Slot) -> None:
         if slot.conn is not None:

@@ -22,7 +22,12 @@ MAX_OUTCOME_EVENTS = 64
 # core, inside the default 30 s item deadline.
 MAX_MC_ACTIONS = 256
 
-SIMULATE_EXAMPLE = {"env": "phyre", "task_id": "00000:000", "action": [0.5, 0.5, 0.5], "action_space": "normalized"}
+SIMULATE_EXAMPLE = {
+    "env": "phyre",
+    "task_id": "00000:000",
+    "action": [0.5, 0.5, 0.5],
+    "action_space": "normalized",
+}
 COMPLETION_EXAMPLE = (
     "<scene_reasoning>The green ball rests left of the blue ball.</scene_reasoning>\n"
     "<scene_answer>\n[GREEN BALL] is at [BOTTOM] [90, 196] with size [15].\n"
@@ -156,7 +161,8 @@ class RewardItemIn(_In):
 
         if len(self.completion) > settings.max_completion_chars:
             return item_error(
-                "completion_too_long", "completion",
+                "completion_too_long",
+                "completion",
                 f"completion: {len(self.completion)} characters, limit {settings.max_completion_chars} "
                 f"(VAORA_MAX_COMPLETION_CHARS)",
             )
@@ -164,16 +170,24 @@ class RewardItemIn(_In):
         if self.config is not None:
             overrides = self.config.model_dump(exclude_none=True)
             if overrides.get("max_completion_chars", 0) > settings.max_completion_chars:
-                return item_error("bad_config", "config.max_completion_chars",
-                                  f"config.max_completion_chars: at most {settings.max_completion_chars}")
+                return item_error(
+                    "bad_config",
+                    "config.max_completion_chars",
+                    f"config.max_completion_chars: at most {settings.max_completion_chars}",
+                )
             try:
                 config = RewardConfig(**{**_config_fields(DEFAULT_CONFIG), **overrides})
             except (TypeError, ValueError) as exc:
                 return item_error("bad_config", "config", f"config: {exc}")
         expert = self.expert if self.expert is not None or self.outcome is not None else settings.expert
         return RewardJob(
-            completion=self.completion, expert=expert, config=config, env=self.env, task_id=self.task_id,
-            tool=self.tool, outcome=None if self.outcome is None else self.outcome.model_dump(),
+            completion=self.completion,
+            expert=expert,
+            config=config,
+            env=self.env,
+            task_id=self.task_id,
+            tool=self.tool,
+            outcome=None if self.outcome is None else self.outcome.model_dump(),
             expert_is_default=self.expert is None,
         )
 
@@ -185,10 +199,19 @@ def _config_fields(config: Any) -> dict[str, Any]:
 class DqnIn(_In):
     """Many actions on one task; the expert's p_success for each, and optionally the best `top_k`."""
 
-    model_config = ConfigDict(json_schema_extra={"examples": [
-        {"env": "phyre", "task_id": "00000:000", "actions": [[0.5, 0.5, 0.5], [0.3, 0.8, 0.2]],
-         "action_space": "normalized", "top_k": 1},
-    ]})
+    model_config = ConfigDict(
+        json_schema_extra={
+            "examples": [
+                {
+                    "env": "phyre",
+                    "task_id": "00000:000",
+                    "actions": [[0.5, 0.5, 0.5], [0.3, 0.8, 0.2]],
+                    "action_space": "normalized",
+                    "top_k": 1,
+                },
+            ]
+        }
+    )
 
     env: Name = "phyre"
     task_id: TaskId
@@ -200,13 +223,27 @@ class DqnIn(_In):
     def to_job(self, settings: Settings) -> DqnJob | ItemError:
         """The pool job, or the limit error."""
         if self.expert == "mc" and len(self.actions) > MAX_MC_ACTIONS:
-            return item_error("limit_exceeded", "actions", f"actions: {len(self.actions)} given, limit "
-                              f"{MAX_MC_ACTIONS} with expert 'mc' (each costs MC_K rollouts)")
+            return item_error(
+                "limit_exceeded",
+                "actions",
+                f"actions: {len(self.actions)} given, limit "
+                f"{MAX_MC_ACTIONS} with expert 'mc' (each costs MC_K rollouts)",
+            )
         if len(self.actions) > settings.max_dqn_actions:
-            return item_error("limit_exceeded", "actions", f"actions: {len(self.actions)} given, limit "
-                              f"{settings.max_dqn_actions} (VAORA_MAX_DQN_ACTIONS)")
-        return DqnJob(self.env, self.task_id, tuple(tuple(a) for a in self.actions), self.action_space,
-                      self.top_k, self.expert)
+            return item_error(
+                "limit_exceeded",
+                "actions",
+                f"actions: {len(self.actions)} given, limit "
+                f"{settings.max_dqn_actions} (VAORA_MAX_DQN_ACTIONS)",
+            )
+        return DqnJob(
+            self.env,
+            self.task_id,
+            tuple(tuple(a) for a in self.actions),
+            self.action_space,
+            self.top_k,
+            self.expert,
+        )
 
 
 class GetRewardIn(_In):
@@ -216,9 +253,17 @@ class GetRewardIn(_In):
     `{"env", "task_id", "expert"?, "tool"?}` (also as a JSON string).
     """
 
-    model_config = ConfigDict(json_schema_extra={"examples": [
-        {"query": ["<prompt text>" + COMPLETION_EXAMPLE], "prompts": ["<prompt text>"], "labels": ["00000:000"]},
-    ]})
+    model_config = ConfigDict(
+        json_schema_extra={
+            "examples": [
+                {
+                    "query": ["<prompt text>" + COMPLETION_EXAMPLE],
+                    "prompts": ["<prompt text>"],
+                    "labels": ["00000:000"],
+                },
+            ]
+        }
+    )
 
     query: list[str]
     prompts: list[str] | None = None
@@ -241,8 +286,20 @@ class ErrorOut(BaseModel):
 class ErrorEnvelope(BaseModel):
     """The body of every 4xx/5xx, and a failed batch item."""
 
-    model_config = ConfigDict(json_schema_extra={"examples": [{"error": {
-        "code": "unknown_task", "field": "task_id", "message": "unknown PHYRE task_id 'x'", "status": 404}}]})
+    model_config = ConfigDict(
+        json_schema_extra={
+            "examples": [
+                {
+                    "error": {
+                        "code": "unknown_task",
+                        "field": "task_id",
+                        "message": "unknown PHYRE task_id 'x'",
+                        "status": 404,
+                    }
+                }
+            ]
+        }
+    )
 
     error: ErrorOut
 
@@ -268,8 +325,15 @@ class OutcomeOut(BaseModel):
 
 def _entries_of(model: str) -> Any:
     """`list[dict]` at run time (entries come from workers as JSON), documented as `model | ErrorEnvelope`."""
-    schema = {"type": "array", "items": {"anyOf": [{"$ref": REF_TEMPLATE.format(model=model)},
-                                                    {"$ref": REF_TEMPLATE.format(model="ErrorEnvelope")}]}}
+    schema = {
+        "type": "array",
+        "items": {
+            "anyOf": [
+                {"$ref": REF_TEMPLATE.format(model=model)},
+                {"$ref": REF_TEMPLATE.format(model="ErrorEnvelope")},
+            ]
+        },
+    }
     return Annotated[list[dict[str, Any]], WithJsonSchema(schema)]
 
 
@@ -399,14 +463,24 @@ class ReadyOut(BaseModel):
 
 # ------------------------------------------------------------- OpenAPI help
 
+
 def request_body(model: type[BaseModel], batch: bool = True) -> dict[str, Any]:
     """`openapi_extra` documenting a body read by hand (one item, or `{"items": [...]}` when `batch`)."""
     ref = {"$ref": REF_TEMPLATE.format(model=model.__name__)}
     schema: dict[str, Any] = ref
     if batch:
-        schema = {"oneOf": [ref, {"type": "object", "required": ["items"],
-                                  "properties": {"items": {"type": "array", "items": ref}}}]}
-    examples = (model.model_config.get("json_schema_extra") or {}).get("examples") or []  # type: ignore[union-attr]
+        schema = {
+            "oneOf": [
+                ref,
+                {
+                    "type": "object",
+                    "required": ["items"],
+                    "properties": {"items": {"type": "array", "items": ref}},
+                },
+            ]
+        }
+    extra = model.model_config.get("json_schema_extra") or {}
+    examples = extra.get("examples") or []  # type: ignore[union-attr]
     content: dict[str, Any] = {"schema": schema}
     if examples:
         content["examples"] = {"one": {"value": examples[0]}}
@@ -426,5 +500,11 @@ def component_schemas(models: tuple[type[BaseModel], ...]) -> dict[str, Any]:
 
 
 HAND_READ_MODELS: tuple[type[BaseModel], ...] = (
-    SimulateItemIn, RewardItemIn, DqnIn, GetRewardIn, OutcomeOut, RewardOut, ErrorEnvelope,
+    SimulateItemIn,
+    RewardItemIn,
+    DqnIn,
+    GetRewardIn,
+    OutcomeOut,
+    RewardOut,
+    ErrorEnvelope,
 )

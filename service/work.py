@@ -78,7 +78,9 @@ class RewardJob:
     task_id: str | None = None
     tool: str | None = None
     outcome: dict[str, Any] | None = None
-    expert_is_default: bool = False  # the item named no expert: an env the learned experts do not cover uses "sim"
+    expert_is_default: bool = (
+        False  # the item named no expert: an env the learned experts do not cover uses "sim"
+    )
 
 
 @dataclass(frozen=True, slots=True)
@@ -173,7 +175,9 @@ def _default_space(env: Any, action_space: str | None) -> str:
     return action_space or env.action_spaces[0]
 
 
-def _outcome(env: Any, task_id: str, action: Sequence[float], action_space: str, tool: str | None) -> tuple[Any, bool]:
+def _outcome(
+    env: Any, task_id: str, action: Sequence[float], action_space: str, tool: str | None
+) -> tuple[Any, bool]:
     """The outcome of an action, from this worker's cache when it ran before. Returns (outcome, hit)."""
     state = _state()
     key = (env.name, task_id, tuple(float(v) for v in action), action_space, tool)
@@ -207,8 +211,10 @@ def _render(job: RenderJob) -> Done:
     if job.fmt == "png":
         space = None if job.action is None else _default_space(env, job.action_space)
         return Done(env.render_png(job.task_id, job.action, space, tool=job.tool))
-    return Done(env.render_gif(job.task_id, job.action or (), _default_space(env, job.action_space), tool=job.tool),
-                rollouts=1)
+    return Done(
+        env.render_gif(job.task_id, job.action or (), _default_space(env, job.action_space), tool=job.tool),
+        rollouts=1,
+    )
 
 
 def _normalized_phyre(actions: Any, action_space: str) -> Any:
@@ -223,11 +229,15 @@ def _normalized_phyre(actions: Any, action_space: str) -> Any:
     if action_space == "normalized":
         return arr
     if action_space != "pixel":
-        raise BadActionError(f"unknown action_space {action_space!r}; known: normalized, pixel", field="action_space")
+        raise BadActionError(
+            f"unknown action_space {action_space!r}; known: normalized, pixel", field="action_space"
+        )
     frame = ImageFrame(256, 256)
     wx, wy = frame.to_world(arr[:, 0], arr[:, 1])
-    return np.stack([wx / POSITION_SCALE, wy / POSITION_SCALE, (arr[:, 2] - MIN_RADIUS) / (MAX_RADIUS - MIN_RADIUS)],
-                    axis=1)
+    return np.stack(
+        [wx / POSITION_SCALE, wy / POSITION_SCALE, (arr[:, 2] - MIN_RADIUS) / (MAX_RADIUS - MIN_RADIUS)],
+        axis=1,
+    )
 
 
 def _expert_p(name: str, env: str, task_id: str, actions: Any, action_space: str) -> Any:
@@ -235,21 +245,26 @@ def _expert_p(name: str, env: str, task_id: str, actions: Any, action_space: str
     import numpy as np
 
     if env not in EXPERT_ENVS:
-        raise _Unsupported(f"expert {name!r} covers {', '.join(EXPERT_ENVS)} only, not env {env!r}; "
-                           f"use expert 'sim' or 'none'")
+        raise _Unsupported(
+            f"expert {name!r} covers {', '.join(EXPERT_ENVS)} only, not env {env!r}; "
+            f"use expert 'sim' or 'none'"
+        )
     normalized = _normalized_phyre(actions, action_space)
     if name == "dqn":
         state = _state()
         if state.dqn is None:
-            raise ExpertUnavailableError(f"expert 'dqn' is not loaded ({state.dqn_error}); "
-                                         f"use expert 'sim' or 'none'")
+            raise ExpertUnavailableError(
+                f"expert 'dqn' is not loaded ({state.dqn_error}); use expert 'sim' or 'none'"
+            )
         return np.asarray(state.dqn.p_success(task_id, normalized), dtype=np.float64).reshape(-1)
     try:
         import expert
 
         mc = expert.mc_p_success
     except (ImportError, AttributeError) as exc:
-        raise ExpertUnavailableError(f"expert 'mc' is not available ({exc}); use expert 'sim' or 'none'") from None
+        raise ExpertUnavailableError(
+            f"expert 'mc' is not available ({exc}); use expert 'sim' or 'none'"
+        ) from None
     return np.asarray([mc(task_id, action) for action in normalized], dtype=np.float64)  # K rollouts each
 
 
@@ -278,7 +293,9 @@ def _reward(job: RewardJob) -> Done | ItemError:
         try:
             outcome = Outcome.from_dict(job.outcome)
         except (KeyError, TypeError, ValueError, IndexError) as exc:
-            return item_error("bad_outcome", "outcome", f"outcome: cannot be read ({type(exc).__name__}: {exc})")
+            return item_error(
+                "bad_outcome", "outcome", f"outcome: cannot be read ({type(exc).__name__}: {exc})"
+            )
         action = None if outcome.action is None else (outcome.action.x, outcome.action.y, outcome.action.r)
         env_name = outcome.env
     else:
@@ -323,12 +340,19 @@ def _dqn(job: DqnJob) -> Done | ItemError:
     except _Unsupported as exc:
         return item_error("expert_unsupported", "env", str(exc))
     p = np.clip(np.nan_to_num(p, nan=0.0), 0.0, 1.0)
-    value: dict[str, Any] = {"env": env.name, "task_id": job.task_id, "action_space": space,
-                             "expert": job.expert, "p_success": [float(v) for v in p]}
+    value: dict[str, Any] = {
+        "env": env.name,
+        "task_id": job.task_id,
+        "action_space": space,
+        "expert": job.expert,
+        "p_success": [float(v) for v in p],
+    }
     if job.top_k is not None:
         order = np.argsort(-p, kind="stable")[: job.top_k]
-        value["top_k"] = [{"index": int(i), "action": list(job.actions[int(i)]), "p_success": float(p[int(i)])}
-                          for i in order]
+        value["top_k"] = [
+            {"index": int(i), "action": list(job.actions[int(i)]), "p_success": float(p[int(i)])}
+            for i in order
+        ]
     return Done(value)
 
 

@@ -48,7 +48,9 @@ class Server:
         deadline = time.monotonic() + timeout
         while time.monotonic() < deadline:
             if self.process.poll() is not None:
-                raise RuntimeError(f"server exited {self.process.returncode}:\n{self.log.read_text()[-3000:]}")
+                raise RuntimeError(
+                    f"server exited {self.process.returncode}:\n{self.log.read_text()[-3000:]}"
+                )
             try:
                 body = self.readyz()
                 if body["checks"]["pool"] and body["checks"]["tasks"]:
@@ -71,12 +73,17 @@ class Server:
 
 
 def start_server(log_dir: Path, **settings: str) -> Server:
-    """Start `python -m service.cli serve` with TEST_SETTINGS plus `settings` (VAORA_* names) and wait for it."""
+    """Start `python -m service.cli serve` with TEST_SETTINGS plus `settings` (VAORA_* names); wait."""
     port = free_port()
     log = log_dir / f"serve-{port}.log"
     env = {**os.environ, **TEST_SETTINGS, **settings, "VAORA_HOST": "127.0.0.1", "VAORA_PORT": str(port)}
-    process = subprocess.Popen([sys.executable, "-m", "service.cli", "serve"], cwd=ROOT, env=env,
-                               stdout=subprocess.DEVNULL, stderr=log.open("wb"))
+    process = subprocess.Popen(
+        [sys.executable, "-m", "service.cli", "serve"],
+        cwd=ROOT,
+        env=env,
+        stdout=subprocess.DEVNULL,
+        stderr=log.open("wb"),
+    )
     server = Server(f"http://127.0.0.1:{port}", process, log)
     try:
         server.wait_ready()

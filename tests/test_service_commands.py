@@ -27,9 +27,25 @@ def test_reward_command_scores_in_order_and_reports_bad_lines(tmp_path: Path) ->
     source = tmp_path / "in.jsonl"
     source.write_text("\n".join(lines) + "\n")
     target = tmp_path / "out.jsonl"
-    run = subprocess.run([sys.executable, "-m", "service.cli", "reward", "--input", str(source), "--output",
-                          str(target), "--workers", "1", "--quiet"], cwd=ROOT, capture_output=True, text=True,
-                         timeout=120)
+    run = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "service.cli",
+            "reward",
+            "--input",
+            str(source),
+            "--output",
+            str(target),
+            "--workers",
+            "1",
+            "--quiet",
+        ],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert run.returncode == 0, run.stderr
     out = [json.loads(line) for line in target.read_text().splitlines()]
     assert [o.get("id") for o in out] == [1, None, 3, 4, 5]
@@ -51,6 +67,11 @@ def test_every_flag_is_a_setting_and_env_vars_are_read(monkeypatch) -> None:
 
 
 def test_serve_refuses_a_bad_setting() -> None:
-    run = subprocess.run([sys.executable, "-m", "service.cli", "serve", "--workers", "0"], cwd=ROOT,
-                         capture_output=True, text=True, timeout=60)
+    run = subprocess.run(
+        [sys.executable, "-m", "service.cli", "serve", "--workers", "0"],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
     assert run.returncode == 2 and "workers" in run.stderr

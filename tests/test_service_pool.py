@@ -1,4 +1,4 @@
-"""The worker pool under faults, over a real server: a killed worker, a hung worker, a full queue, shutdown."""
+"""The worker pool under faults, over a real server: killed and hung workers, a full queue, shutdown."""
 
 from __future__ import annotations
 
@@ -21,9 +21,16 @@ _URL: list[str] = []
 
 @pytest.fixture(scope="module")
 def faulty(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Server]:
-    """A server with a short item deadline and a small queue."""
-    srv = start_server(tmp_path_factory.mktemp("pool"), VAORA_ITEM_TIMEOUT_S=str(ITEM_TIMEOUT_S),
-                       VAORA_QUEUE_LIMIT=str(BATCH), VAORA_MAX_BATCH_ITEMS=str(BATCH), VAORA_CHUNK_ITEMS="8", VAORA_LOG_LEVEL="INFO")
+    """A server with a short item deadline, a small queue and the default expert (dqn)."""
+    srv = start_server(
+        tmp_path_factory.mktemp("pool"),
+        VAORA_ITEM_TIMEOUT_S=str(ITEM_TIMEOUT_S),
+        VAORA_QUEUE_LIMIT=str(BATCH),
+        VAORA_MAX_BATCH_ITEMS=str(BATCH),
+        VAORA_CHUNK_ITEMS="8",
+        VAORA_LOG_LEVEL="INFO",
+        VAORA_EXPERT="dqn",
+    )
     _URL[:] = [srv.url]
     yield srv
     srv.stop()
@@ -36,8 +43,17 @@ def _items(seed: int) -> list[dict]:
     """BATCH distinct actions over many tasks (no two share an outcome-cache key)."""
     if not TASKS:
         TASKS.extend(httpx.get(_URL[0] + "/tasks", timeout=30).json()["task_ids"][::10])
-    return [{"task_id": TASKS[(i * 7 + seed) % len(TASKS)], "action": [0.05 + 0.9 * ((i * 37 + seed) % 101) / 100,
-             0.5 + 0.4 * ((i * 11) % 7) / 7, 0.2 + 0.001 * seed]} for i in range(BATCH)]
+    return [
+        {
+            "task_id": TASKS[(i * 7 + seed) % len(TASKS)],
+            "action": [
+                0.05 + 0.9 * ((i * 37 + seed) % 101) / 100,
+                0.5 + 0.4 * ((i * 11) % 7) / 7,
+                0.2 + 0.001 * seed,
+            ],
+        }
+        for i in range(BATCH)
+    ]
 
 
 def _post_in_thread(url: str, body: dict) -> tuple[threading.Thread, dict]:
@@ -76,7 +92,31 @@ def _check_against_reference(server: Server, body: dict, results: list[dict], co
     _wait_all_ready(server)
     again = httpx.post(server.url + "/simulate", json=body, timeout=120).json()["results"]
     assert all("error" not in r for r in again)
-    assert [r for i, r in enumerate(results) if i not in errors] == [r for i, r in enumerate(again) if i not in errors]
+    assert [r for i, r in enumerate(results) if i not in errors] == [
+        r for i, r in enumerate(again) if i not in errors
+    ]
+
+
+def test_readyz_is_honest_about_the_dqn_expert(faulty: Server) -> None:
+    response = httpx.get(faulty.url + "/readyz", timeout=10)
+    body = response.json()
+    loaded = body["expert"].get("dqn") == "ok"
+    assert body["checks"]["expert"] is loaded and body["ready"] is loaded
+    assert response.status_code == (200 if loaded else 503)
+    if not loaded:
+        assert any("dqn" in reason for reason in body["reasons"])
+        item = {"task_id": "00000:000", "completion": "<action>[80, 120, 12]</action>"}
+        reward = httpx.post(faulty.url + "/reward", json=item, timeout=30)
+        assert reward.status_code == 503 and reward.json()["error"]["code"] == "expert_unavailable"
+
+
+def test_other_env_without_expert_uses_sim(faulty: Server) -> None:
+    level = httpx.get(faulty.url + "/tasks", params={"env": "vtools"}, timeout=30).json()["task_ids"][0]
+    item = {"env": "vtools", "task_id": level, "completion": "<action>[128, 40, 10]</action>"}
+    got = httpx.post(faulty.url + "/reward", json=item, timeout=30).json()
+    assert got["expert"] == "sim" and got["status"] in {"SOLVED", "NOT_SOLVED", "INVALID"}
+    refused = httpx.post(faulty.url + "/reward", json={**item, "expert": "dqn"}, timeout=30)
+    assert refused.status_code == 422 and refused.json()["error"]["code"] == "expert_unsupported"
 
 
 def test_killed_worker_fails_one_item_and_is_replaced(faulty: Server) -> None:
@@ -123,8 +163,9 @@ def test_full_queue_answers_429_with_retry_after(faulty: Server) -> None:
 
     async def burst() -> list[httpx.Response]:
         async with httpx.AsyncClient(base_url=faulty.url, timeout=120) as client:
-            return await asyncio.gather(*(client.post("/simulate", json={"items": _items(10 + k)})
-                                          for k in range(4)))
+            return await asyncio.gather(
+                *(client.post("/simulate", json={"items": _items(10 + k)}) for k in range(4))
+            )
 
     responses = asyncio.run(burst())
     codes = sorted(r.status_code for r in responses)
@@ -146,4 +187,4 @@ def test_graceful_shutdown_finishes_accepted_work(faulty: Server) -> None:
     assert box["response"].status_code == 200
     assert all("error" not in r for r in box["response"].json()["results"])
     assert faulty.process.wait(60) in (0, -signal.SIGTERM)  # uvicorn re-raises the signal once drained
-    assert "\"stopped\"" in faulty.log.read_text()
+    assert '"stopped"' in faulty.log.read_text()

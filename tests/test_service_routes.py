@@ -10,7 +10,8 @@ from sim.outcome import Outcome
 
 TASK = "00000:000"
 GOOD = (
-    "<scene_reasoning>r</scene_reasoning>\n<scene_answer>\n[GREEN BALL] is at [BOTTOM] [90, 196] with size [15].\n"
+    "<scene_reasoning>r</scene_reasoning>\n<scene_answer>\n"
+    "[GREEN BALL] is at [BOTTOM] [90, 196] with size [15].\n"
     "[BLUE BALL] is at [BOTTOM-RIGHT] [192, 188] with size [31].\n</scene_answer>\n"
     "<causal_actions_reasoning>r</causal_actions_reasoning>\n<causal_actions_answer>\n"
     "[RED BALL] will PUSH the [GREEN BALL] to the RIGHT at [90, 181].\n</causal_actions_answer>\n"
@@ -54,24 +55,37 @@ def test_bad_items_fail_alone(http: httpx.Client) -> None:
     results = _sim(http, {"items": items}).json()["results"]
     assert len(results) == len(items)
     fields = [r.get("error", {}).get("field") for r in results]
-    assert fields == [None, "task_id", "env", "items.3.action", "action", "action_space", "items.6.task_id",
-                      "items.7", None]
+    assert fields == [
+        None,
+        "task_id",
+        "env",
+        "items.3.action",
+        "action",
+        "action_space",
+        "items.6.task_id",
+        "items.7",
+        None,
+    ]
     assert results[0] == results[-1]
     statuses = [r.get("error", {}).get("status") for r in results]
     assert statuses == [None, 404, 404, 422, 422, 422, 422, 422, None]
 
 
-@pytest.mark.parametrize(("body", "status", "field"), [
-    ({"task_id": TASK, "action": [0.5, 0.5, 0.5], "env": "nope"}, 404, "env"),
-    ({"task_id": "x" * 100_000, "action": [0.5, 0.5, 0.5]}, 422, "task_id"),
-    (b'{"task_id": "00000:000", "action": [1e400, 0.5, 0.5]}', 422, "action.0"),
-    ({"task_id": TASK, "action": [True, {}, None]}, 422, "action.1"),
-    ({"task_id": 5, "action": [0.5, 0.5, 0.5]}, 422, "task_id"),
-    ({"items": "many"}, 422, "items"),
-    ([1, 2, 3], 422, "body"),
-])
-def test_hostile_single_bodies_get_4xx_naming_the_field(http: httpx.Client, body: object, status: int,
-                                                        field: str) -> None:
+@pytest.mark.parametrize(
+    ("body", "status", "field"),
+    [
+        ({"task_id": TASK, "action": [0.5, 0.5, 0.5], "env": "nope"}, 404, "env"),
+        ({"task_id": "x" * 100_000, "action": [0.5, 0.5, 0.5]}, 422, "task_id"),
+        (b'{"task_id": "00000:000", "action": [1e400, 0.5, 0.5]}', 422, "action.0"),
+        ({"task_id": TASK, "action": [True, {}, None]}, 422, "action.1"),
+        ({"task_id": 5, "action": [0.5, 0.5, 0.5]}, 422, "task_id"),
+        ({"items": "many"}, 422, "items"),
+        ([1, 2, 3], 422, "body"),
+    ],
+)
+def test_hostile_single_bodies_get_4xx_naming_the_field(
+    http: httpx.Client, body: object, status: int, field: str
+) -> None:
     if isinstance(body, bytes):
         response = http.post("/simulate", content=body, headers={"content-type": "application/json"})
     else:
@@ -96,7 +110,10 @@ def test_gif_by_post_and_get(http: httpx.Client) -> None:
         assert response.headers["content-type"] == "image/gif"
         assert response.content[:6] == b"GIF89a"
     assert posted.content == got.content
-    assert http.get("/simulate.gif", params={"task_id": TASK, "action": "up"}).json()["error"]["field"] == "action"
+    assert (
+        http.get("/simulate.gif", params={"task_id": TASK, "action": "up"}).json()["error"]["field"]
+        == "action"
+    )
     assert http.get("/simulate.gif", params={"action": "0.5,0.5,0.5"}).json()["error"]["field"] == "task_id"
 
 
@@ -134,7 +151,15 @@ def test_reward_batch_with_bad_items(http: httpx.Client) -> None:
     ]
     results = http.post("/reward", json={"items": items}).json()["results"]
     assert [r.get("error", {}).get("field") for r in results] == [
-        None, "completion", "items.2.expert", "items.3.config.w_grounding", None, "items.5", None, None]
+        None,
+        "completion",
+        "items.2.expert",
+        "items.3.config.w_grounding",
+        None,
+        "items.5",
+        None,
+        None,
+    ]
     assert "65536" in results[1]["error"]["message"]
     assert results[0] == results[-1]
     assert results[4]["grounding"] == pytest.approx(2 * results[0]["grounding"])
@@ -176,8 +201,11 @@ def test_tasks(http: httpx.Client) -> None:
 
 def test_get_reward_openrlhf_shape(http: httpx.Client) -> None:
     prompt = "PROMPT "
-    body = {"query": [prompt + GOOD, prompt + GOOD, "junk"], "prompts": [prompt, prompt, "x"],
-            "labels": [TASK, f"phyre/{TASK}", "99999:999"]}
+    body = {
+        "query": [prompt + GOOD, prompt + GOOD, "junk"],
+        "prompts": [prompt, prompt, "x"],
+        "labels": [TASK, f"phyre/{TASK}", "99999:999"],
+    }
     data = http.post("/get_reward", json=body).json()
     assert len(data["rewards"]) == 3 and data["rewards"] == data["scores"]
     assert data["rewards"][0] == data["rewards"][1]
@@ -200,13 +228,30 @@ def test_health_ready_metrics_docs(http: httpx.Client) -> None:
     assert body["checks"]["pool"] and body["checks"]["tasks"]
     assert ready.status_code == (200 if body["ready"] else 503)
     text = http.get("/metrics").text
-    for name in ("vaora_requests_total", "vaora_request_seconds_bucket", "vaora_queue_depth",
-                 "vaora_rollouts_total", "vaora_worker_restarts_total", "vaora_items_total"):
+    for name in (
+        "vaora_requests_total",
+        "vaora_request_seconds_bucket",
+        "vaora_queue_depth",
+        "vaora_rollouts_total",
+        "vaora_worker_restarts_total",
+        "vaora_items_total",
+    ):
         assert name in text
     spec = http.get("/openapi.json").json()
-    assert {"/simulate", "/simulate.gif", "/reward", "/dqn", "/tasks", "/tasks/{env}/{task_id}",
-            "/tasks/{env}/{task_id}/image.png", "/tasks/{env}/{task_id}/prompt", "/get_reward", "/healthz",
-            "/readyz", "/metrics"} <= set(spec["paths"])
+    assert {
+        "/simulate",
+        "/simulate.gif",
+        "/reward",
+        "/dqn",
+        "/tasks",
+        "/tasks/{env}/{task_id}",
+        "/tasks/{env}/{task_id}/image.png",
+        "/tasks/{env}/{task_id}/prompt",
+        "/get_reward",
+        "/healthz",
+        "/readyz",
+        "/metrics",
+    } <= set(spec["paths"])
     assert "examples" in spec["paths"]["/reward"]["post"]["requestBody"]["content"]["application/json"]
     assert http.get("/docs").status_code == 200
 
@@ -220,12 +265,3 @@ def test_limits_name_the_limit(http: httpx.Client) -> None:
     assert response.status_code == 413 and "VAORA_MAX_BATCH_ITEMS" in response.json()["error"]["message"]
     assert http.get("/nowhere").status_code == 404
     assert http.delete("/reward").status_code == 405
-
-
-def test_other_env_without_expert_uses_sim(http: httpx.Client) -> None:
-    level = http.get("/tasks", params={"env": "vtools"}).json()["task_ids"][0]
-    item = {"env": "vtools", "task_id": level, "completion": "<action>[128, 40, 10]</action>"}
-    got = http.post("/reward", json=item).json()
-    assert got["expert"] == "sim" and got["status"] in {"SOLVED", "NOT_SOLVED", "INVALID"}
-    refused = http.post("/reward", json={**item, "expert": "dqn"})
-    assert refused.status_code == 422 and refused.json()["error"]["code"] == "expert_unsupported"

@@ -93,16 +93,21 @@ def run(args: argparse.Namespace) -> int:
 def register(subparsers: argparse._SubParsersAction) -> None:
     """Add `vaora reward`."""
     parser = subparsers.add_parser(
-        "reward", help="score a JSONL file of completions (no server)",
+        "reward",
+        help="score a JSONL file of completions (no server)",
         description='Input lines: {"env": "phyre", "task_id": "00000:000", "completion": "...", '
-                    '"expert"?: "dqn"|"mc"|"sim"|"none", "config"?: {...}} or {"outcome": {...}, '
-                    '"completion": "..."}. Output lines: the input without the completion, plus "reward" '
-                    '(the /reward breakdown) or "error". A bad line gets an error; the run goes on.',
+        '"expert"?: "dqn"|"mc"|"sim"|"none", "config"?: {...}} or {"outcome": {...}, '
+        '"completion": "..."}. Output lines: the input without the completion, plus "reward" '
+        '(the /reward breakdown) or "error". A bad line gets an error; the run goes on.',
     )
     parser.add_argument("--input", required=True, help="JSONL file of completions ('-' for stdin)")
     parser.add_argument("--output", required=True, help="JSONL file of breakdowns ('-' for stdout)")
     parser.add_argument("--workers", type=int, default=0, help="worker processes (default: one per core)")
-    parser.add_argument("--expert", choices=("dqn", "mc", "sim", "none"), default=None,
-                        help="expert for lines that name none (default VAORA_EXPERT, dqn)")
+    parser.add_argument(
+        "--expert",
+        choices=("dqn", "mc", "sim", "none"),
+        default=None,
+        help="expert for lines that name none (default VAORA_EXPERT, dqn)",
+    )
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
     parser.set_defaults(func=run)

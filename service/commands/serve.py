@@ -28,7 +28,9 @@ FLAGS: tuple[tuple[str, type, str], ...] = (
 
 def settings_from(args: argparse.Namespace) -> Settings:
     """Settings from the environment, overridden by the flags given."""
-    overrides: dict[str, Any] = {name: getattr(args, name) for name, _, _ in FLAGS if getattr(args, name) is not None}
+    overrides: dict[str, Any] = {
+        name: getattr(args, name) for name, _, _ in FLAGS if getattr(args, name) is not None
+    }
     if args.plain_logs:
         overrides["log_json"] = False
     return Settings(**overrides)
@@ -48,21 +50,37 @@ def run(args: argparse.Namespace) -> int:
         print(f"vaora serve: bad setting: {exc}", file=sys.stderr)
         return 2
     service_logging.configure(settings.log_level, settings.log_json)
-    print(f"vaora serve on http://{settings.host}:{settings.port} (docs at /docs) with:\n{settings.describe()}",
-          file=sys.stderr, flush=True)
+    print(
+        f"vaora serve on http://{settings.host}:{settings.port} (docs at /docs) with:\n{settings.describe()}",
+        file=sys.stderr,
+        flush=True,
+    )
     uvicorn.run(
-        create_app(settings), host=settings.host, port=settings.port, log_config=None, access_log=False,
-        timeout_graceful_shutdown=int(settings.graceful_timeout_s) or None, log_level=settings.log_level.lower(),
+        create_app(settings),
+        host=settings.host,
+        port=settings.port,
+        log_config=None,
+        access_log=False,
+        timeout_graceful_shutdown=int(settings.graceful_timeout_s) or None,
+        log_level=settings.log_level.lower(),
     )
     return 0
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     """Add `vaora serve`."""
-    parser = subparsers.add_parser("serve", help="start the HTTP reward server",
-                                   description="Every flag is also an environment variable VAORA_<NAME>.")
+    parser = subparsers.add_parser(
+        "serve",
+        help="start the HTTP reward server",
+        description="Every flag is also an environment variable VAORA_<NAME>.",
+    )
     for name, kind, text in FLAGS:
-        parser.add_argument("--" + name.replace("_", "-"), dest=name, type=kind, default=None,
-                            help=f"{text} (VAORA_{name.upper()})")
+        parser.add_argument(
+            "--" + name.replace("_", "-"),
+            dest=name,
+            type=kind,
+            default=None,
+            help=f"{text} (VAORA_{name.upper()})",
+        )
     parser.add_argument("--plain-logs", action="store_true", help="plain-text logs instead of JSON lines")
     parser.set_defaults(func=run)

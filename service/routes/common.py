@@ -10,10 +10,15 @@ from service.deps import Items, Runtime, run_jobs
 from service.errors import ItemError, ServiceError
 
 ERROR_RESPONSES: dict[int | str, dict[str, Any]] = {
-    code: {"model": None, "description": text} for code, text in (
-        (400, "Body is not JSON"), (404, "Unknown env or task"), (413, "Body, batch or action list over its limit"),
-        (422, "A field has a wrong type or value; `error.field` names it"), (429, "Queue full; see Retry-After"),
-        (503, "Not ready, shutting down, or a worker died on the item"), (504, "The item passed its deadline"),
+    code: {"model": None, "description": text}
+    for code, text in (
+        (400, "Body is not JSON"),
+        (404, "Unknown env or task"),
+        (413, "Body, batch or action list over its limit"),
+        (422, "A field has a wrong type or value; `error.field` names it"),
+        (429, "Queue full; see Retry-After"),
+        (503, "Not ready, shutting down, or a worker died on the item"),
+        (504, "The item passed its deadline"),
     )
 }
 
@@ -24,7 +29,9 @@ def error_entry(error: ItemError) -> dict[str, Any]:
 
 
 async def run_items(
-    runtime: Runtime, items: Items[Any], to_job: Callable[[Any], Any],
+    runtime: Runtime,
+    items: Items[Any],
+    to_job: Callable[[Any], Any],
     key: Callable[[Any], Any] | None = None,
 ) -> list[Any]:
     """Run every valid item's job; return, per item in order, its `Done` or its ItemError."""
@@ -51,8 +58,16 @@ def _log_failures(results: Sequence[Any], batch: bool) -> None:
     request_id = service_logging.REQUEST_ID.get()
     for i, result in enumerate(results):
         if isinstance(result, ItemError):
-            log.info("item failed", extra={"fields": {
-                "item": f"{request_id}:{i}" if batch else request_id, "code": result.code, "field": result.field}})
+            log.info(
+                "item failed",
+                extra={
+                    "fields": {
+                        "item": f"{request_id}:{i}" if batch else request_id,
+                        "code": result.code,
+                        "field": result.field,
+                    }
+                },
+            )
 
 
 def entries(results: Sequence[Any]) -> list[dict[str, Any]]:

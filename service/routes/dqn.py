@@ -13,7 +13,10 @@ router = APIRouter(tags=["expert"])
 
 
 @router.post(
-    "/dqn", response_model=DqnOut, responses=ERROR_RESPONSES, openapi_extra=request_body(DqnIn, batch=False),
+    "/dqn",
+    response_model=DqnOut,
+    responses=ERROR_RESPONSES,
+    openapi_extra=request_body(DqnIn, batch=False),
     summary="p_success per action from the expert (scene features computed once per call)",
 )
 async def dqn(request: Request, runtime: RuntimeDep) -> DqnOut:
@@ -21,8 +24,11 @@ async def dqn(request: Request, runtime: RuntimeDep) -> DqnOut:
     settings = runtime.settings
     body = await read_json(request)
     if isinstance(body, dict) and "items" in body:
-        raise ServiceError(item_error("invalid", "items", "items: /dqn takes one task per call; put the "
-                                      "candidates in `actions`"))
+        raise ServiceError(
+            item_error(
+                "invalid", "items", "items: /dqn takes one task per call; put the candidates in `actions`"
+            )
+        )
     item = split_items(body, DqnIn, settings).items[0]
     job = item.to_job(settings)  # type: ignore[union-attr]
     if isinstance(job, ItemError):

@@ -31,8 +31,10 @@ def readiness(runtime: Runtime) -> ReadyOut:
         reasons.append("shutting down")
     elif not pool_ok:
         waiting = [w for w in stats.workers if not w.ready]
-        reasons.append(f"{len(waiting)} of {len(stats.workers)} workers not ready"
-                       + "".join(f"; slot {w.slot}: {w.last_error}" for w in waiting if w.last_error))
+        reasons.append(
+            f"{len(waiting)} of {len(stats.workers)} workers not ready"
+            + "".join(f"; slot {w.slot}: {w.last_error}" for w in waiting if w.last_error)
+        )
     expert: dict[str, str] = {}
     for worker in stats.workers:
         for name, state in (worker.info.get("expert") or {}).items():
@@ -42,17 +44,40 @@ def readiness(runtime: Runtime) -> ReadyOut:
         state = expert.get("dqn")
         expert_ok = state == "ok"
         if not expert_ok:
-            reasons.append(f"expert 'dqn' (VAORA_EXPERT={runtime.settings.expert}) not loaded: "
-                           f"{state or 'workers still starting'}")
+            reasons.append(
+                f"expert 'dqn' (VAORA_EXPERT={runtime.settings.expert}) not loaded: "
+                f"{state or 'workers still starting'}"
+            )
     checks = {"pool": pool_ok, "tasks": tasks_ok, "expert": expert_ok}
-    workers = [WorkerOut(slot=w.slot, pid=w.pid, ready=w.ready, busy=w.busy, items_done=w.items_done,
-                         last_error=w.last_error) for w in stats.workers]
-    return ReadyOut(ready=all(checks.values()), checks=checks, reasons=reasons, workers=workers, tasks=tasks,
-                    expert=expert, queued=stats.queued, in_flight=stats.in_flight)
+    workers = [
+        WorkerOut(
+            slot=w.slot,
+            pid=w.pid,
+            ready=w.ready,
+            busy=w.busy,
+            items_done=w.items_done,
+            last_error=w.last_error,
+        )
+        for w in stats.workers
+    ]
+    return ReadyOut(
+        ready=all(checks.values()),
+        checks=checks,
+        reasons=reasons,
+        workers=workers,
+        tasks=tasks,
+        expert=expert,
+        queued=stats.queued,
+        in_flight=stats.in_flight,
+    )
 
 
-@router.get("/readyz", response_model=ReadyOut, responses={503: {"model": ReadyOut, "description": "Not ready"}},
-            summary="Ready: pool warm, tasks and expert loaded (503 with reasons otherwise)")
+@router.get(
+    "/readyz",
+    response_model=ReadyOut,
+    responses={503: {"model": ReadyOut, "description": "Not ready"}},
+    summary="Ready: pool warm, tasks and expert loaded (503 with reasons otherwise)",
+)
 async def readyz(runtime: RuntimeDep, response: Response) -> ReadyOut:
     """200 when every check passes, else 503; the body says which and why."""
     ready = readiness(runtime)
@@ -61,8 +86,12 @@ async def readyz(runtime: RuntimeDep, response: Response) -> ReadyOut:
     return ready
 
 
-@router.get("/metrics", response_class=Response, summary="Prometheus metrics",
-            responses={200: {"content": {CONTENT_TYPE: {}}}})
+@router.get(
+    "/metrics",
+    response_class=Response,
+    summary="Prometheus metrics",
+    responses={200: {"content": {CONTENT_TYPE: {}}}},
+)
 async def metrics(runtime: RuntimeDep) -> Response:
     """Requests, latency histograms, queue depth, rollouts, per-status counts, worker restarts."""
     return Response(runtime.metrics.render(), media_type=CONTENT_TYPE)

@@ -32,12 +32,16 @@ def _label(label: Any) -> dict[str, Any]:
 
 
 def _completion(query: str, prompt: str | None) -> str:
-    return query[len(prompt):] if prompt and query.startswith(prompt) else query
+    return query[len(prompt) :] if prompt and query.startswith(prompt) else query
 
 
-@router.post("/get_reward", response_model=GetRewardOut, responses=ERROR_RESPONSES,
-             openapi_extra=request_body(GetRewardIn, batch=False),
-             summary="OpenRLHF remote reward model: {query, prompts, labels} -> {rewards, scores, extra_logs}")
+@router.post(
+    "/get_reward",
+    response_model=GetRewardOut,
+    responses=ERROR_RESPONSES,
+    openapi_extra=request_body(GetRewardIn, batch=False),
+    summary="OpenRLHF remote reward model: {query, prompts, labels} -> {rewards, scores, extra_logs}",
+)
 async def get_reward(request: Request, runtime: RuntimeDep) -> GetRewardOut:
     """One reward per query; the task comes from `labels` (see GetRewardIn). A failed item scores 0."""
     settings = runtime.settings
@@ -50,19 +54,33 @@ async def get_reward(request: Request, runtime: RuntimeDep) -> GetRewardOut:
     if body.labels is None:
         raise ServiceError(item_error("invalid", "labels", "labels: required, one task id per query"))
     if n > settings.max_batch_items:
-        raise ServiceError(item_error("limit_exceeded", "query", f"query: {n} given, limit "
-                                      f"{settings.max_batch_items} (VAORA_MAX_BATCH_ITEMS)"))
+        raise ServiceError(
+            item_error(
+                "limit_exceeded",
+                "query",
+                f"query: {n} given, limit {settings.max_batch_items} (VAORA_MAX_BATCH_ITEMS)",
+            )
+        )
     items: list[RewardItemIn | ItemError] = []
     for i in range(n):
-        raw = {**_label(body.labels[i]),
-               "completion": _completion(body.query[i], None if body.prompts is None else body.prompts[i])}
+        raw = {
+            **_label(body.labels[i]),
+            "completion": _completion(body.query[i], None if body.prompts is None else body.prompts[i]),
+        }
         try:
             items.append(RewardItemIn.model_validate(raw))
         except ValueError as exc:
-            items.append(from_validation_errors(getattr(exc, "errors", lambda **_: [])(include_url=False),
-                                                ("labels", i)))
+            items.append(
+                from_validation_errors(
+                    getattr(exc, "errors", lambda **_: [])(include_url=False), ("labels", i)
+                )
+            )
     results = await run_items(runtime, Items(True, items), lambda item: item.to_job(settings))
     scores = [0.0 if isinstance(r, ItemError) else float(r.value["score"]) for r in results]
-    logs = {key: [None if isinstance(r, ItemError) else float(r.value[key]) for r in results] for key in LOGGED}
+    logs = {
+        key: [None if isinstance(r, ItemError) else float(r.value[key]) for r in results] for key in LOGGED
+    }
     errors = [r.to_dict() if isinstance(r, ItemError) else None for r in results]
-    return GetRewardOut.model_validate({"rewards": scores, "scores": scores, "extra_logs": logs, "errors": errors})
+    return GetRewardOut.model_validate(
+        {"rewards": scores, "scores": scores, "extra_logs": logs, "errors": errors}
+    )

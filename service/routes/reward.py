@@ -17,7 +17,9 @@ def _key(job: RewardJob) -> tuple[str, str]:
 
 
 @router.post(
-    "/reward", response_model=RewardOut | RewardBatchOut, responses=ERROR_RESPONSES,
+    "/reward",
+    response_model=RewardOut | RewardBatchOut,
+    responses=ERROR_RESPONSES,
     openapi_extra=request_body(RewardItemIn),
     summary="Score one completion or a batch: the VAORA reward breakdown",
 )

@@ -20,12 +20,14 @@ def _key(job: SimulateJob) -> tuple[str, str]:
 
 
 @router.post(
-    "/simulate", response_model=OutcomeOut | SimulateBatchOut, responses=ERROR_RESPONSES,
+    "/simulate",
+    response_model=OutcomeOut | SimulateBatchOut,
+    responses=ERROR_RESPONSES,
     openapi_extra=request_body(SimulateItemIn),
     summary="Simulate one action or a batch: the outcome (status, events, placements, objects)",
 )
 async def simulate(request: Request, runtime: RuntimeDep) -> OutcomeOut | SimulateBatchOut | Response:
-    """`{env, task_id, action, action_space}` -> outcome; `{"items": [...]}` -> `{"results": [...]}` in order."""
+    """`{env, task_id, action, action_space}` -> outcome; `{"items": [...]}` -> `{"results": [...]}`."""
     items = split_items(await read_json(request), SimulateItemIn, runtime.settings)
     if not items.batch and items.items[0].render == "gif":
         item = items.items[0]
@@ -45,15 +47,18 @@ def _parse_action(text: str) -> tuple[float, ...]:
             raise ValueError
         numbers = tuple(float(v) for v in values)
     except (ValueError, TypeError):
-        raise ServiceError(item_error("bad_action", "action",
-                                      "action: give numbers like 0.5,0.5,0.5 or [0.5,0.5,0.5]")) from None
+        raise ServiceError(
+            item_error("bad_action", "action", "action: give numbers like 0.5,0.5,0.5 or [0.5,0.5,0.5]")
+        ) from None
     if not all(abs(v) < float("inf") for v in numbers):
         raise ServiceError(item_error("bad_action", "action", "action: numbers must be finite"))
     return numbers
 
 
 @router.get(
-    "/simulate.gif", response_class=Response, responses={200: {"content": {"image/gif": {}}}, **ERROR_RESPONSES},
+    "/simulate.gif",
+    response_class=Response,
+    responses={200: {"content": {"image/gif": {}}}, **ERROR_RESPONSES},
     summary="The rollout of one action as an animated GIF (for a browser or curl)",
 )
 async def simulate_gif(

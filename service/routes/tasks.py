@@ -23,8 +23,11 @@ async def _env(runtime: Runtime, name: str) -> Any:
         import sim
 
         if name not in sim.names():
-            raise ServiceError(item_error("unknown_env", "env", f"unknown env {name[:64]!r}; known: "
-                                          f"{', '.join(sim.names())}"))
+            raise ServiceError(
+                item_error(
+                    "unknown_env", "env", f"unknown env {name[:64]!r}; known: {', '.join(sim.names())}"
+                )
+            )
         env = await asyncio.to_thread(_call, sim.get, name)
         runtime.envs[name] = env
     return env
@@ -45,17 +48,24 @@ def _links(env: str, task_id: str) -> tuple[str, str]:
 
 @router.get("/tasks", response_model=TaskListOut, responses=ERROR_RESPONSES, summary="Task ids of an env")
 async def list_tasks(
-    runtime: RuntimeDep, env: str = Query("phyre", max_length=64),
+    runtime: RuntimeDep,
+    env: str = Query("phyre", max_length=64),
     split: str | None = Query(None, max_length=64, examples=["cross1-test"]),
 ) -> TaskListOut:
     """All task ids of `env`, or of one `split` (the list `splits` names them)."""
     environment = await _env(runtime, env)
     ids = _call(environment.task_ids, split)
-    return TaskListOut(env=env, split=split, splits=list(environment.splits()), count=len(ids), task_ids=list(ids))
+    return TaskListOut(
+        env=env, split=split, splits=list(environment.splits()), count=len(ids), task_ids=list(ids)
+    )
 
 
-@router.get("/tasks/{env}/{task_id}", response_model=TaskOut, responses=ERROR_RESPONSES,
-            summary="One task: objects (image pixels), goal, description")
+@router.get(
+    "/tasks/{env}/{task_id}",
+    response_model=TaskOut,
+    responses=ERROR_RESPONSES,
+    summary="One task: objects (image pixels), goal, description",
+)
 async def get_task(env: str, task_id: str, runtime: RuntimeDep) -> TaskOut:
     """Objects as in an outcome (name, centre, size, bbox, 3x3 label), the goal pair, the description."""
     from sim.events import scene_objects
@@ -63,18 +73,44 @@ async def get_task(env: str, task_id: str, runtime: RuntimeDep) -> TaskOut:
     environment = await _env(runtime, env)
     scene = _call(environment.scene, task_id)
     names = {body.index: body.name for body in scene.bodies}
-    objects = [{"name": o.name, "x": o.x, "y": o.y, "size": o.size, "bbox": list(o.bbox), "label": o.label,
-                "index": o.index} for o in scene_objects(scene)]
-    goal = {"body1": scene.goal.body1, "body2": scene.goal.body2, "relation": scene.goal.relation,
-            "object1": names.get(scene.goal.body1), "object2": names.get(scene.goal.body2)}
+    objects = [
+        {
+            "name": o.name,
+            "x": o.x,
+            "y": o.y,
+            "size": o.size,
+            "bbox": list(o.bbox),
+            "label": o.label,
+            "index": o.index,
+        }
+        for o in scene_objects(scene)
+    ]
+    goal = {
+        "body1": scene.goal.body1,
+        "body2": scene.goal.body2,
+        "relation": scene.goal.relation,
+        "object1": names.get(scene.goal.body1),
+        "object2": names.get(scene.goal.body2),
+    }
     image, prompt = _links(env, task_id)
-    return TaskOut(env=env, task_id=task_id, description=scene.description, goal=goal, objects=objects,
-                   action_spaces=list(environment.action_spaces), image=image, prompt=prompt)
+    return TaskOut(
+        env=env,
+        task_id=task_id,
+        description=scene.description,
+        goal=goal,
+        objects=objects,
+        action_spaces=list(environment.action_spaces),
+        image=image,
+        prompt=prompt,
+    )
 
 
-@router.get("/tasks/{env}/{task_id}/image.png", response_class=Response,
-            responses={200: {"content": {"image/png": {}}}, **ERROR_RESPONSES},
-            summary="The initial scene as the VLM sees it (256x256 PNG)")
+@router.get(
+    "/tasks/{env}/{task_id}/image.png",
+    response_class=Response,
+    responses={200: {"content": {"image/png": {}}}, **ERROR_RESPONSES},
+    summary="The initial scene as the VLM sees it (256x256 PNG)",
+)
 async def task_image(env: str, task_id: str, runtime: RuntimeDep) -> Response:
     """The PNG, rendered in a worker."""
     _call((await _env(runtime, env)).scene, task_id)
@@ -82,10 +118,15 @@ async def task_image(env: str, task_id: str, runtime: RuntimeDep) -> Response:
     return Response(png, media_type="image/png", headers={"Cache-Control": "public, max-age=86400"})
 
 
-@router.get("/tasks/{env}/{task_id}/prompt", response_model=PromptOut, responses=ERROR_RESPONSES,
-            summary="The appendix prompt for the task's environment")
-async def task_prompt(env: str, task_id: str, runtime: RuntimeDep,
-                      tool: str | None = Query(None, max_length=64)) -> PromptOut:
+@router.get(
+    "/tasks/{env}/{task_id}/prompt",
+    response_model=PromptOut,
+    responses=ERROR_RESPONSES,
+    summary="The appendix prompt for the task's environment",
+)
+async def task_prompt(
+    env: str, task_id: str, runtime: RuntimeDep, tool: str | None = Query(None, max_length=64)
+) -> PromptOut:
     """The prompt text; `<image>` marks where the scene image (`image`) goes."""
     environment = await _env(runtime, env)
     text = _call(environment.prompt, task_id, tool)
