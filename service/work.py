@@ -234,10 +234,12 @@ def _normalized_phyre(actions: Any, action_space: str) -> Any:
         )
     frame = ImageFrame(256, 256)
     wx, wy = frame.to_world(arr[:, 0], arr[:, 1])
-    return np.stack(
-        [wx / POSITION_SCALE, wy / POSITION_SCALE, (arr[:, 2] - MIN_RADIUS) / (MAX_RADIUS - MIN_RADIUS)],
-        axis=1,
-    )
+    # The simulator quantises a pixel action to the ball (int(wx), int(wy), round(r)) (sim/phyre/actions.py);
+    # the pixel centre (+0.5) keeps PHYRE's own truncation of a * 255 on that ball despite float error.
+    x = (np.floor(wx) + 0.5) / POSITION_SCALE
+    y = (np.floor(wy) + 0.5) / POSITION_SCALE
+    r = (np.round(arr[:, 2]) - MIN_RADIUS) / (MAX_RADIUS - MIN_RADIUS)
+    return np.stack([x, y, r], axis=1)
 
 
 def _expert_p(name: str, env: str, task_id: str, actions: Any, action_space: str) -> Any:
