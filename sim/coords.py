@@ -5,18 +5,16 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 IMAGE_SIZE = 256  # the VLM's input picture is 256x256 (paper, Appendix "Prompts")
-# The prompt reads "y in [0, 255] (0=top edge, 255=bottom edge)" and PHYRE's own action grid puts
-# centres at 0..255 (x_f = a * 255, `phyre/action_mappers.py:141-156`): the world's floor (y = 0)
-# is image y 255, so image y = 255 - world y in PHYRE and x is unchanged.
-IMAGE_BOTTOM = IMAGE_SIZE - 1
 
 
 @dataclass(frozen=True, slots=True)
 class ImageFrame:
     """Maps a `world_width` x `world_height` y-up world onto the 256x256 y-down image.
 
-    Image x = world x * s; image y = 255 - world y * s, s = 256 / world size. PHYRE's world is
-    256 px, so s = 1 there and only y flips; Virtual Tools' is 600, s = 256/600.
+    Image x = world x * s; image y = 256 - world y * s, s = 256 / world size, so the world's floor
+    is the image's bottom edge and pixel row r covers image y in [r, r + 1). PHYRE's world is
+    256 px, so s = 1 there and only y flips; Virtual Tools' is 600, s = 256/600
+    (`../shared/reference/VTOOLS.md`: world_y = (256 - y) * 600/256).
     """
 
     world_width: float
@@ -29,11 +27,11 @@ class ImageFrame:
 
     def to_image(self, x: float, y: float) -> tuple[float, float]:
         """World point to image point."""
-        return x * self.scale, IMAGE_BOTTOM - y * (IMAGE_SIZE / self.world_height)
+        return x * self.scale, IMAGE_SIZE - y * (IMAGE_SIZE / self.world_height)
 
     def to_world(self, x: float, y: float) -> tuple[float, float]:
         """Image point to world point."""
-        return x / self.scale, (IMAGE_BOTTOM - y) * (self.world_height / IMAGE_SIZE)
+        return x / self.scale, (IMAGE_SIZE - y) * (self.world_height / IMAGE_SIZE)
 
     def length_to_image(self, length: float) -> float:
         """A world length (radius, size) in image pixels."""

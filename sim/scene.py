@@ -35,6 +35,8 @@ class ShapeType(IntEnum):
     GOAL = 12
     ZONE = 13
     TOOL = 14
+    TRIANGLE = 15
+    TRAPEZOID = 16
 
 
 @dataclass(frozen=True, slots=True)
@@ -85,7 +87,7 @@ class Body:
     @property
     def name(self) -> str:
         """The name a VLM uses for this body, e.g. `GREEN BALL`, `BLUE JAR`."""
-        color = "GRAY" if self.color == Color.DARK_GRAY else self.color.name.replace("_", " ")
+        color = self.color.name.replace("_", " ")  # DARK_GRAY -> "DARK GRAY" (block zones)
         kind = {ShapeType.UNDEFINED: "WALL", ShapeType.CONTAINER: "CONTAINER"}.get(
             self.shape_type, self.shape_type.name
         )

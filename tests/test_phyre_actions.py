@@ -49,9 +49,9 @@ def test_occlusion_includes_walls_and_allows_exact_touching() -> None:
 
 
 def test_pixel_action_is_the_image_frame_of_the_same_ball() -> None:
-    # Image y 255 is the floor (y = 0); x is unchanged.
-    assert map_pixel([100, 155, 10]).ball == Ball(100, 100, 10)
-    assert map_pixel([100, 155, 10.4]).ball.r == 10
+    # The image's bottom edge (y = 256) is the floor (y = 0); x is unchanged.
+    assert map_pixel([100, 156, 10]).ball == Ball(100, 100, 10)
+    assert map_pixel([100, 156, 10.4]).ball.r == 10
     assert map_pixel([256, 100, 10]).invalid_reason == OUT_OF_RANGE
     assert map_pixel([100, 100, 33]).invalid_reason == OUT_OF_RANGE
     assert map_pixel([3, 100, 10]).invalid_reason == OUTSIDE_SCENE

@@ -64,7 +64,7 @@ def test_outcome_fields_in_image_pixels() -> None:
         x0, y0, x1, y1 = obj.bbox
         assert x0 <= obj.x <= x1 and y0 <= obj.y <= y1 and obj.label in LABEL_CELLS
     bx, by, r = row["ball_px"]
-    assert (outcome.action.x, outcome.action.y, outcome.action.r) == (bx, 255 - by, r)
+    assert (outcome.action.x, outcome.action.y, outcome.action.r) == (bx, 256 - by, r)
     action_event = next(e for e in outcome.events if e.subject == "ACTION")
     assert action_event.direction in {"LEFT", "RIGHT", "UP", "DOWN"}
     assert action_event.rotation in {None, "CLOCKWISE", "COUNTER-CLOCKWISE"}
@@ -97,5 +97,5 @@ def test_pixel_and_normalized_spaces_run_the_same_ball() -> None:
     row = REFERENCE["solutions"][1]
     bx, by, r = row["ball_px"]
     a = ENV.simulate(row["task_id"], row["action"], "normalized")
-    b = ENV.simulate(row["task_id"], [bx, 255 - by, r], "pixel")
+    b = ENV.simulate(row["task_id"], [bx, 256 - by, r], "pixel")
     assert a == b

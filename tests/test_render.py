@@ -36,7 +36,7 @@ def test_raster_is_row_zero_at_the_top() -> None:
     image = raster(scene)
     green = scene.bodies[scene.goal.body1]
     x, y = green.position
-    assert image[int(255 - y), int(x)] == Color.GREEN
+    assert image[int(256 - y), int(x)] == Color.GREEN
     assert (image[:, 0] == Color.WHITE).all()  # the left wall lies outside the picture: not drawn
 
 

@@ -66,7 +66,7 @@ class PhyreEnvironment:
     def prompt(self, task_id: str, tool: str | None = None) -> str:
         """The appendix PHYRE prompt; `<image>` marks where the scene image goes."""
         load_scene(task_id)  # unknown ids raise UnknownTaskError
-        return resources.files("sim").joinpath("prompts/phyre.txt").read_text()
+        return resources.files("sim").joinpath("data/phyre/prompt.txt").read_text()
 
 
 _ = outcome_of  # re-exported through rollout for callers that hold a Rollout

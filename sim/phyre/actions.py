@@ -69,7 +69,7 @@ def map_normalized(action: Sequence[float]) -> MappedAction:
 def map_pixel(action: Sequence[float]) -> MappedAction:
     """The prompt's pixel action: x, y in 0..255 on the image (y = 0 at the top), r in 2..32.
 
-    The image point goes through the one image<->world conversion (PHYRE: world y = 255 - image y);
+    The image point goes through the one image<->world conversion (PHYRE: world y = 256 - image y);
     the centre is truncated and r rounded like PHYRE's quantisation, then PHYRE's scene check applies.
     """
     x, y, r = _numbers(action)

@@ -70,6 +70,13 @@ def _is_bar(verts: Poly) -> bool:
     return True
 
 
+def _polygon_kind(verts: tuple[tuple[float, float], ...]) -> ShapeType:
+    # The Virtual Tools prompt's vocabulary: BAR, TRIANGLE, TRAPEZOID; anything else is a POLYGON.
+    if _is_bar(verts):
+        return ShapeType.BAR
+    return {3: ShapeType.TRIANGLE, 4: ShapeType.TRAPEZOID}.get(len(verts), ShapeType.POLYGON)
+
+
 def _local(polys: tuple[Poly, ...], origin: tuple[float, float]) -> tuple[Polygon, ...]:
     ox, oy = origin
     return tuple(Polygon(tuple((x - ox, y - oy) for x, y in p)) for p in polys)
@@ -103,7 +110,7 @@ def _body(index: int, name: str, obj: dict, defaults: dict, color: Color) -> tup
         local = recenter(verts)
         mass = 0.0 if kind == "Goal" else density * area_for_poly(local)
         moment = moment_for_poly(mass, local) if dynamic else 0.0
-        stype = ShapeType.UNDEFINED if wall else (ShapeType.BAR if _is_bar(verts) else ShapeType.POLYGON)
+        stype = ShapeType.UNDEFINED if wall else _polygon_kind(verts)
     elif kind == "Container":
         pts = tuple((float(x), float(y)) for x, y in obj["points"])
         pos = centroid_for_poly(pts)
