@@ -51,7 +51,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--dev", type=Path, default=DEV)
     parser.add_argument("--limit", type=int, default=None, help="first N lines only (smoke runs)")
-    parser.add_argument("--engine", choices=ENGINES, default="pymunk")
+    parser.add_argument("--engine", choices=ENGINES, default="chipmunk-js")
     args = parser.parse_args()
     rows = [json.loads(line) for line in args.dev.read_text().splitlines() if line.strip()]
     rows = rows[: args.limit] if args.limit else rows

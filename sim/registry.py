@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import os
+
 from collections.abc import Callable, Sequence
 from functools import cache
 from typing import Protocol
@@ -64,10 +66,15 @@ def _phyre() -> Environment:
     return PhyreEnvironment()
 
 
+# Which physics runs Virtual Tools: "chipmunk-js" (default: the original game's engine under node,
+# 100% agreement on the dev set) or "pymunk" (pymunk 7: ~4x faster, 95.9% agreement).
+VTOOLS_ENGINE_VARIABLE = "VAORA_VTOOLS_ENGINE"
+
+
 def _vtools() -> Environment:
     from sim.vtools import VToolsEnvironment
 
-    return VToolsEnvironment()
+    return VToolsEnvironment(engine=os.environ.get(VTOOLS_ENGINE_VARIABLE, "chipmunk-js"))
 
 
 _FACTORIES: dict[str, Callable[[], Environment]] = {"phyre": _phyre, "vtools": _vtools}

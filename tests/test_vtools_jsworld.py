@@ -29,7 +29,7 @@ def test_deterministic_and_same_outcome_shape(env: VToolsEnvironment) -> None:
     a = env.simulate("Falling_A", [245.84210395813, 44.842105865478494], "world", "obj1").to_dict()
     assert a == env.simulate("Falling_A", [245.84210395813, 44.842105865478494], "world", "obj1").to_dict()
     assert a["action_status"] == "SOLVED"  # the dev set's reference outcome
-    b = VToolsEnvironment().simulate("Falling_A", [245.84210395813, 44.842105865478494], "world", "obj1")
+    b = VToolsEnvironment("pymunk").simulate("Falling_A", [245.84210395813, 44.842105865478494], "world", "obj1")
     assert a.keys() == b.to_dict().keys() and a["objects"] == b.to_dict()["objects"]
     assert [e["subject"] for e in a["events"]] == ["ACTION", "CHAIN"]
 

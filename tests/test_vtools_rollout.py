@@ -37,7 +37,7 @@ KNOWN_SUCCESSES = [
 
 @pytest.fixture(scope="module")
 def env() -> VToolsEnvironment:
-    return VToolsEnvironment()
+    return VToolsEnvironment("pymunk")  # these expectations are the pymunk engine's; see test_vtools_jsworld.py
 
 
 def test_registered() -> None:

@@ -21,16 +21,18 @@ __all__ = ["ENGINES", "TOOL_NAMES", "VToolsEnvironment", "simulate"]
 class VToolsEnvironment:
     """The Virtual Tools game as an `sim.registry.Environment` (task ids are level names).
 
-    `engine` picks the physics: "pymunk" (default; pymunk 7, ~150 full rollouts/s per core, 95.9%
-    status agreement with the original engine on the 5,763 dev placements, 90.0% of its successes)
-    or "chipmunk-js" (the original game's chipmunk-js 6.1.2 under node: 100% / 100% on the dev set,
-    ~35-40 rollouts/s; needs `node`). See benchmarks/fidelity_vtools.py and speed_vtools.py.
+    `engine` picks the physics: "chipmunk-js" (default: the original game's chipmunk-js 6.1.2 under
+    node, 100% status agreement and 100% of successes on the 5,763 dev placements, ~35-55 rollouts/s;
+    needs `node`) or "pymunk" (pymunk 7, ~150 full rollouts/s per core, 95.9% agreement, 90.0% of
+    the successes: Chipmunk 7 orders contact points the other way round, see world.py).
+    Faithful first: the default is the original engine. See benchmarks/fidelity_vtools.py and
+    speed_vtools.py.
     """
 
     name = "vtools"
     action_spaces = ACTION_SPACES
 
-    def __init__(self, engine: str = "pymunk") -> None:
+    def __init__(self, engine: str = "chipmunk-js") -> None:
         self.engine_name = engine
         self._engine = make_engine(engine)
 
