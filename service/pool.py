@@ -11,8 +11,6 @@ from __future__ import annotations
 
 import math
 import multiprocessing
-import os
-import signal
 import threading
 import time
 from collections import deque
@@ -22,6 +20,8 @@ from dataclasses import dataclass, field
 from multiprocessing.connection import Connection
 from typing import Any, Generic, TypeVar
 
+from service.worker import INTERNAL, worker_main
+
 P = TypeVar("P")
 R = TypeVar("R")
 
@@ -29,7 +29,6 @@ WORKER_CRASHED = "worker_crashed"
 ITEM_TIMEOUT = "item_timeout"
 SHUTTING_DOWN = "shutting_down"
 NOT_READY = "not_ready"
-INTERNAL = "internal"
 RESPAWN_BACKOFF_S = (0.5, 1.0, 2.0, 5.0, 10.0)  # waits between failed starts of one slot
 IDLE_CHECK_S = 0.5  # how often an idle slot checks that its worker is still alive
 WATCHDOG_PERIOD_S = 0.25  # how often deadlines are checked while a slot thread is blocked in send
@@ -120,36 +119,6 @@ class _Slot:
 
 
 _Item = tuple[_Batch, int, Any]
-
-
-def _worker_main(
-    conn: Connection,
-    fn: Callable[[Any], Any],
-    error_value: Callable[[str, str], Any],
-    initializer: Callable[..., dict[str, Any] | None] | None,
-    initargs: tuple[Any, ...],
-) -> None:
-    """A worker process: preload, say ready, then answer each chunk one result per item."""
-    signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C reaches the whole group; the parent drains us
-    try:
-        info = (initializer(*initargs) if initializer is not None else None) or {}
-    except BaseException as exc:  # report and exit: the slot retries with a back-off
-        conn.send(("failed", f"{type(exc).__name__}: {exc}"))
-        return
-    conn.send(("ready", {"pid": os.getpid(), **info}))
-    while True:
-        try:
-            chunk = conn.recv()
-        except (EOFError, OSError):  # the parent is gone
-            return
-        if chunk is None:
-            return
-        for payload in chunk:
-            try:
-                result = fn(payload)
-            except Exception as exc:  # fn returns errors as values; this is a bug, still answered
-                result = error_value(INTERNAL, f"{type(exc).__name__}: {exc}")
-            conn.send(result)
 
 
 class WorkerPool(Generic[P, R]):
@@ -300,7 +269,7 @@ class WorkerPool(Generic[P, R]):
     def _spawn(self, slot: _Slot) -> bool:
         parent, child = self._ctx.Pipe(duplex=True)
         process = self._ctx.Process(
-            target=_worker_main,
+            target=worker_main,
             args=(child, self._fn, self._error_value, self._initializer, self._initargs),
             name=f"vaora-worker-{slot.index}",
             daemon=True,

@@ -1,0 +1,54 @@
+"""The worker-process side of `service.pool`: preload once, then answer each chunk one result per item."""
+
+from __future__ import annotations
+
+import os
+import signal
+from collections.abc import Callable
+from multiprocessing.connection import Connection
+from typing import Any
+
+INTERNAL = "internal"  # error code of an item whose function raised (a bug) or whose result could not be sent
+
+
+def worker_main(
+    conn: Connection,
+    fn: Callable[[Any], Any],
+    error_value: Callable[[str, str], Any],
+    initializer: Callable[..., dict[str, Any] | None] | None,
+    initargs: tuple[Any, ...],
+) -> None:
+    """A worker process: preload, say ready (or why not), then answer each chunk one result per item.
+
+    Args:
+        conn: this worker's end of its pipe to the pool.
+        fn: the per-item function; it returns errors as values.
+        error_value: builds the error value of an item `fn` raised on.
+        initializer: preloads the process; its dict is reported with the ready signal.
+        initargs: arguments of `initializer`.
+    """
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C reaches the whole group; the parent drains us
+    try:
+        info = (initializer(*initargs) if initializer is not None else None) or {}
+    except BaseException as exc:  # report and exit: the slot retries with a back-off
+        conn.send(("failed", f"{type(exc).__name__}: {exc}"))
+        return
+    conn.send(("ready", {"pid": os.getpid(), **info}))
+    while True:
+        try:
+            chunk = conn.recv()
+        except (EOFError, OSError):  # the parent is gone
+            return
+        if chunk is None:
+            return
+        for payload in chunk:
+            try:
+                result = fn(payload)
+            except Exception as exc:  # a bug in fn: still one answer for the item
+                result = error_value(INTERNAL, f"{type(exc).__name__}: {exc}")
+            try:
+                conn.send(result)
+            except (EOFError, OSError):
+                return
+            except Exception as exc:  # the result does not pickle
+                conn.send(error_value(INTERNAL, f"result cannot be sent: {type(exc).__name__}: {exc}"))
