@@ -8,9 +8,10 @@ from typing import Any
 from service import logging as service_logging
 from service.deps import Items, Runtime, run_jobs
 from service.errors import ItemError, ServiceError
+from service.schemas import ErrorEnvelope
 
 ERROR_RESPONSES: dict[int | str, dict[str, Any]] = {
-    code: {"model": None, "description": text}
+    code: {"model": ErrorEnvelope, "description": text}
     for code, text in (
         (400, "Body is not JSON"),
         (404, "Unknown env or task"),
