@@ -235,11 +235,29 @@ def _normalized_phyre(actions: Any, action_space: str) -> Any:
     frame = ImageFrame(256, 256)
     wx, wy = frame.to_world(arr[:, 0], arr[:, 1])
     # The simulator quantises a pixel action to the ball (int(wx), int(wy), round(r)) (sim/phyre/actions.py);
-    # the pixel centre (+0.5) keeps PHYRE's own truncation of a * 255 on that ball despite float error.
-    x = (np.floor(wx) + 0.5) / POSITION_SCALE
-    y = (np.floor(wy) + 0.5) / POSITION_SCALE
-    r = (np.round(arr[:, 2]) - MIN_RADIUS) / (MAX_RADIUS - MIN_RADIUS)
+    # pick normalised values that PHYRE's mapper (x_f = a * 255, r_f = 2 + a * 30) turns back into exactly
+    # that ball, so edge placements stay valid for the expert as they are for the simulator.
+    x = _exact_preimage(np.floor(wx), POSITION_SCALE, 0.0)
+    y = _exact_preimage(np.floor(wy), POSITION_SCALE, 0.0)
+    r = _exact_preimage(np.round(arr[:, 2]), float(MAX_RADIUS - MIN_RADIUS), float(MIN_RADIUS))
     return np.stack([x, y, r], axis=1)
+
+
+def _exact_preimage(target: Any, scale: float, offset: float) -> Any:
+    """a with offset + a * scale == target exactly in float64 (where a neighbour of the quotient has it)."""
+    import numpy as np
+
+    base = (target - offset) / scale
+    out = base.copy()
+    found = offset + base * scale == target
+    down = up = base
+    for _ in range(4):
+        down, up = np.nextafter(down, -np.inf), np.nextafter(up, np.inf)
+        for candidate in (up, down):
+            hit = ~found & (offset + candidate * scale == target)
+            out[hit] = candidate[hit]
+            found |= hit
+    return out
 
 
 def _expert_p(name: str, env: str, task_id: str, actions: Any, action_space: str) -> Any:
