@@ -304,9 +304,9 @@ def _p_of(expert_name: str, env: str, outcome: Any, pixel_action: Sequence[float
 
 def _reward(job: RewardJob) -> Done | ItemError:
     import sim
+    from service.vaora import parse_action, score
     from sim.events import build_outcome
     from sim.outcome import Outcome
-    from service.vaora import parse_action, score
 
     rollouts = hits = 0
     if job.outcome is not None:
