@@ -25,7 +25,7 @@ from service.pool import PoolConfig, WorkerPool
 from service.routes import ROUTERS
 from service.schemas import HAND_READ_MODELS, component_schemas
 from service.settings import Settings, get_settings
-from service.work import WorkerSpec, init_worker, pool_error, run_job
+from service.work import WorkerSpec, init_worker, pool_error, prepare_chunk, run_job
 
 REQUEST_ID_HEADER = "x-request-id"
 REQUEST_ID_OK = re.compile(r"^[A-Za-z0-9._:\-]{1,128}$")  # echoed in headers and logs: no spaces or controls
@@ -197,7 +197,7 @@ def build_pool(settings: Settings) -> WorkerPool:
     spec = WorkerSpec(
         envs=settings.env_names(), expert_split=settings.expert_split, cache_size=settings.outcome_cache_size
     )
-    return WorkerPool(run_job, pool_error, config, init_worker, (spec,))
+    return WorkerPool(run_job, pool_error, config, init_worker, (spec,), prepare=prepare_chunk)
 
 
 def create_app(settings: Settings | None = None) -> FastAPI:

@@ -127,7 +127,8 @@ class WorkerPool(Generic[P, R]):
     `error_value(code, message)` builds the result of an item the pool itself failed (codes
     `worker_crashed`, `item_timeout`, `shutting_down`, `internal`), so callers see errors as values.
     Both must be picklable module-level functions; so must `initializer`, whose return dict is
-    kept as the worker's `info`.
+    kept as the worker's `info`, and `prepare(payloads)`, called on each chunk before its items
+    (to batch work across them; its failures are ignored).
     """
 
     def __init__(
@@ -137,8 +138,10 @@ class WorkerPool(Generic[P, R]):
         config: PoolConfig,
         initializer: Callable[..., dict[str, Any] | None] | None = None,
         initargs: tuple[Any, ...] = (),
+        prepare: Callable[[list[P]], None] | None = None,
     ) -> None:
         self._fn = fn
+        self._prepare = prepare
         self._error_value = error_value
         self._config = config
         self._initializer = initializer
@@ -270,7 +273,7 @@ class WorkerPool(Generic[P, R]):
         parent, child = self._ctx.Pipe(duplex=True)
         process = self._ctx.Process(
             target=worker_main,
-            args=(child, self._fn, self._error_value, self._initializer, self._initargs),
+            args=(child, self._fn, self._error_value, self._initializer, self._initargs, self._prepare),
             name=f"vaora-worker-{slot.index}",
             daemon=True,
         )

@@ -5,12 +5,15 @@ from __future__ import annotations
 import os
 from collections import OrderedDict
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any, ClassVar
 
 from service.errors import ItemError, from_sim_error, item_error
 
 EXPERT_ENVS = ("phyre",)  # the shipped expert is trained on PHYRE (issue 5)
+# The expert scores actions in blocks of exactly this many (padded), so a p never depends on batching.
+EXPERT_BLOCK = 64
+P_CACHE_SIZE = 65_536  # expert p values kept per worker, keyed by (task, normalised action)
 POSITION_SCALE = 255.0  # PHYRE normalised -> pixel centre: x_f = a * 255 (`phyre/action_mappers.py:141-156`)
 
 
@@ -106,6 +109,7 @@ class _WorkerState:
     cache: OrderedDict
     dqn: Any = None
     dqn_error: str | None = "not loaded"
+    p_cache: OrderedDict = field(default_factory=OrderedDict)
 
 
 _STATE: _WorkerState | None = None  # this process's preloaded state (one per worker process)
@@ -260,7 +264,63 @@ def _exact_preimage(target: Any, scale: float, offset: float) -> Any:
     return out
 
 
-def _expert_p(name: str, env: str, task_id: str, actions: Any, action_space: str) -> Any:
+def _dqn_p(state: _WorkerState, task_id: str, normalized: Any, cache: bool) -> Any:
+    """The learned expert's p for each action, computed in blocks of exactly EXPERT_BLOCK valid actions.
+
+    A block is padded with copies of its first action, so every action's p is bitwise the same whatever
+    it was batched with (checked: torch gives row-independent results for a fixed shape, not across
+    shapes). With `cache`, p is kept per (task, action) for the items of this worker.
+    """
+    import numpy as np
+
+    import sim
+    from expert.validity import valid_mask
+
+    out = np.zeros(len(normalized), dtype=np.float64)
+    keys = [(task_id, row.tobytes()) for row in normalized] if cache else []
+    missing = []
+    for i in range(len(normalized)):
+        if cache and keys[i] in state.p_cache:
+            out[i] = state.p_cache[keys[i]]
+        else:
+            missing.append(i)
+    todo = np.asarray(missing, dtype=np.int64)
+    if len(todo):
+        valid = todo[valid_mask(sim.get("phyre").scene(task_id), normalized[todo])]
+        for start in range(0, len(valid), EXPERT_BLOCK):
+            rows = valid[start : start + EXPERT_BLOCK]
+            block = normalized[rows]
+            padded = np.concatenate([block, np.repeat(block[:1], EXPERT_BLOCK - len(block), axis=0)])
+            out[rows] = np.asarray(state.dqn.p_success(task_id, padded), dtype=np.float64)[: len(block)]
+    if cache:
+        for i in todo:
+            state.p_cache[keys[i]] = float(out[i])
+        while len(state.p_cache) > P_CACHE_SIZE:
+            state.p_cache.popitem(last=False)
+    return out
+
+
+def prepare_chunk(jobs: list[Any]) -> None:
+    """Ask the learned expert once per task for the dqn reward items of a chunk; `run_job` then reads p."""
+    from service.vaora import parse_action
+
+    state = _state()
+    if state.dqn is None:
+        return
+    by_task: dict[str, list[tuple[float, float, float]]] = {}
+    for job in jobs:
+        if job.kind != "reward" or job.outcome is not None or job.env not in EXPERT_ENVS:
+            continue
+        if (job.expert or "dqn") != "dqn" or job.task_id is None:
+            continue
+        action = parse_action(job.completion, job.config)
+        if action is not None:
+            by_task.setdefault(job.task_id, []).append(action)
+    for task_id, actions in by_task.items():
+        _expert_p("dqn", "phyre", task_id, actions, "pixel", cache=True)
+
+
+def _expert_p(name: str, env: str, task_id: str, actions: Any, action_space: str, cache: bool = False) -> Any:
     """p_success of each action from a learned expert ("dqn" or "mc"), as a float array."""
     import numpy as np
 
@@ -276,7 +336,7 @@ def _expert_p(name: str, env: str, task_id: str, actions: Any, action_space: str
             raise ExpertUnavailableError(
                 f"expert 'dqn' is not loaded ({state.dqn_error}); use expert 'sim' or 'none'"
             )
-        return np.asarray(state.dqn.p_success(task_id, normalized), dtype=np.float64).reshape(-1)
+        return _dqn_p(state, task_id, normalized, cache)
     try:
         import expert
 
@@ -299,7 +359,7 @@ def _p_of(expert_name: str, env: str, outcome: Any, pixel_action: Sequence[float
         return 1.0 if outcome.action_status == "SOLVED" else 0.0
     if pixel_action is None or outcome.action_status in (None, "INVALID") or outcome.task_id is None:
         return 0.0  # the gate is 0 without a valid, executed action: no expert call
-    return float(_expert_p(expert_name, env, outcome.task_id, [pixel_action], "pixel")[0])
+    return float(_expert_p(expert_name, env, outcome.task_id, [pixel_action], "pixel", cache=True)[0])
 
 
 def _reward(job: RewardJob) -> Done | ItemError:

@@ -17,6 +17,7 @@ def worker_main(
     error_value: Callable[[str, str], Any],
     initializer: Callable[..., dict[str, Any] | None] | None,
     initargs: tuple[Any, ...],
+    prepare: Callable[[list[Any]], None] | None = None,
 ) -> None:
     """A worker process: preload, say ready (or why not), then answer each chunk one result per item.
 
@@ -26,6 +27,7 @@ def worker_main(
         error_value: builds the error value of an item `fn` raised on.
         initializer: preloads the process; its dict is reported with the ready signal.
         initargs: arguments of `initializer`.
+        prepare: called with each chunk before its items (batching across them); failures are ignored.
     """
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C reaches the whole group; the parent drains us
     try:
@@ -41,6 +43,11 @@ def worker_main(
             return
         if chunk is None:
             return
+        if prepare is not None:
+            try:
+                prepare(chunk)
+            except Exception:  # an optimisation only: the items still run one by one
+                pass
         for payload in chunk:
             try:
                 result = fn(payload)

@@ -17,9 +17,19 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 START_TIMEOUT_S = 120  # spawning and preloading the workers (tasks, expert) on a busy 2-core machine
-TEST_SETTINGS = {  # a small, quick server; the expert is the simulator's success so no weights are needed
+WEIGHTS = ROOT / "expert" / "weights"
+
+
+def shipped_split() -> str:
+    """A shipped expert split to load (`full` when there), or "" when no checkpoint is shipped yet."""
+    names = sorted(path.stem for path in WEIGHTS.glob("*.pt")) if WEIGHTS.is_dir() else []
+    return "full" if "full" in names else (names[0] if names else "full")
+
+
+TEST_SETTINGS = {  # a small, quick server; /reward defaults to the simulator's success (no weights needed)
     "VAORA_WORKERS": "2",
     "VAORA_EXPERT": "sim",
+    "VAORA_EXPERT_SPLIT": shipped_split(),  # /dqn and expert "dqn" use the shipped expert when there is one
     "VAORA_LOG_LEVEL": "WARNING",
 }
 

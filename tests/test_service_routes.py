@@ -174,6 +174,20 @@ def test_dqn_is_honest_about_the_expert(http: httpx.Client, server) -> None:
         assert len(data["p_success"]) == 3 and all(0 <= p <= 1 for p in data["p_success"])
         assert [t["p_success"] for t in data["top_k"]] == sorted(data["p_success"], reverse=True)[:2]
         assert http.post("/dqn", json=body).json() == data
+        pixel = {"task_id": TASK, "actions": [[80, 120, 12], [128, 40, 10]], "action_space": "pixel"}
+        p = http.post("/dqn", json=pixel).json()["p_success"]
+        rewards = http.post(
+            "/reward",
+            json={
+                "items": [
+                    {"task_id": TASK, "completion": f"<action>{a}</action>", "expert": "dqn"}
+                    for a in pixel["actions"]
+                ]
+            },
+        ).json()["results"]
+        assert [r["p_success"] for r in rewards] == [
+            q if r["status"] != "INVALID" else 0.0 for q, r in zip(p, rewards, strict=True)
+        ]
     else:
         assert response.status_code == 503
         assert response.json()["error"]["code"] == "expert_unavailable"
