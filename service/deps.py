@@ -9,6 +9,7 @@ from dataclasses import dataclass
 from typing import Annotated, Any, Generic, TypeVar
 
 from fastapi import Depends, Request
+from starlette.requests import ClientDisconnect
 from pydantic import BaseModel, ValidationError
 
 from service.errors import ItemError, ServiceError, from_validation_errors, item_error
@@ -54,7 +55,12 @@ async def read_json(request: Request) -> Any:
     Raises:
         ServiceError: not JSON or not UTF-8.
     """
-    raw = await request.body()
+    try:
+        raw = await request.body()
+    except ClientDisconnect:
+        raise ServiceError(
+            item_error("invalid_json", "body", "the client went away before the body ended")
+        ) from None
     try:
         return json.loads(raw, parse_constant=_reject_constant)
     except (ValueError, UnicodeDecodeError, RecursionError) as exc:
