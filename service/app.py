@@ -21,9 +21,9 @@ from service import logging as service_logging
 from service.deps import Runtime
 from service.errors import ItemError, ServiceError, from_validation_errors, item_error
 from service.metrics import Metrics
+from service.openapi import HAND_READ_MODELS, component_schemas
 from service.pool import PoolConfig, WorkerPool
 from service.routes import ROUTERS
-from service.schemas import HAND_READ_MODELS, component_schemas
 from service.settings import Settings, get_settings
 from service.work import WorkerSpec, init_worker, pool_error, prepare_chunk, run_job
 

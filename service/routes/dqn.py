@@ -6,8 +6,9 @@ from fastapi import APIRouter, Request
 
 from service.deps import RuntimeDep, read_json, run_jobs, split_items
 from service.errors import ItemError, ServiceError, item_error
+from service.openapi import request_body
 from service.routes.common import ERROR_RESPONSES, only
-from service.schemas import DqnIn, DqnOut, request_body
+from service.schemas import DqnIn, DqnOut
 
 router = APIRouter(tags=["expert"])
 

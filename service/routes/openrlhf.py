@@ -9,8 +9,9 @@ from fastapi import APIRouter, Request
 
 from service.deps import Items, RuntimeDep, read_json, split_items
 from service.errors import ItemError, ServiceError, from_validation_errors, item_error
+from service.openapi import request_body
 from service.routes.common import ERROR_RESPONSES, run_items
-from service.schemas import GetRewardIn, GetRewardOut, RewardItemIn, request_body
+from service.schemas import GetRewardIn, GetRewardOut, RewardItemIn
 
 router = APIRouter(tags=["reward"])
 LOGGED = ("gated", "grounding", "placement", "collision", "p_success", "success", "format_ok")

@@ -5,8 +5,9 @@ from __future__ import annotations
 from fastapi import APIRouter, Request
 
 from service.deps import RuntimeDep, read_json, split_items
+from service.openapi import request_body
 from service.routes.common import ERROR_RESPONSES, entries, only, run_items
-from service.schemas import RewardBatchOut, RewardItemIn, RewardOut, request_body
+from service.schemas import RewardBatchOut, RewardItemIn, RewardOut
 from service.work import RewardJob
 
 router = APIRouter(tags=["reward"])

@@ -8,8 +8,9 @@ from fastapi import APIRouter, Query, Request, Response
 
 from service.deps import RuntimeDep, read_json, run_jobs, split_items
 from service.errors import ServiceError, item_error
+from service.openapi import request_body
 from service.routes.common import ERROR_RESPONSES, entries, only, run_items
-from service.schemas import OutcomeOut, SimulateBatchOut, SimulateItemIn, request_body
+from service.schemas import OutcomeOut, SimulateBatchOut, SimulateItemIn
 from service.work import RenderJob, SimulateJob
 
 router = APIRouter(tags=["simulate"])
