@@ -30,6 +30,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--scenes", type=int, default=16, help="scenes per batch")
     p.add_argument("--actions", type=int, default=64, help="actions per scene in a batch")
     p.add_argument("--lr", type=float, default=2e-3)
+    p.add_argument("--weight-decay", type=float, default=1e-3)
+    p.add_argument("--width", type=int, default=32, help="encoder channels")
+    p.add_argument("--hidden", type=int, default=128, help="head width")
     p.add_argument("--eval-every", type=int, default=500)
     p.add_argument("--columns", type=int, default=None, help="cache columns to use (default: all complete)")
     p.add_argument("--no-mirror", action="store_true", help="turn off mirror augmentation")
@@ -70,7 +73,8 @@ def _train(args: argparse.Namespace) -> int:
 
     torch.set_num_threads(args.threads)
     config = TrainConfig(split=args.split, steps=args.steps, scenes_per_batch=args.scenes,
-                         actions_per_scene=args.actions, lr=args.lr, eval_every=args.eval_every,
+                         actions_per_scene=args.actions, lr=args.lr, weight_decay=args.weight_decay,
+                         width=args.width, hidden=args.hidden, eval_every=args.eval_every,
                          mirror=not args.no_mirror, columns=args.columns, seed=args.seed)
     out = args.out or Path(__file__).parent / "weights" / f"{args.split}.pt"
     command = "vaora " + " ".join(shlex.quote(a) for a in sys.argv[1:]) if sys.argv[1:2] == ["expert"] else ""

@@ -14,12 +14,17 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
+from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 import torch
 
 from expert.cache import INVALID, SOLVED, UNKNOWN, CacheStatuses
 from expert.model import ExpertNet
+
+if TYPE_CHECKING:
+    from expert.scorer import Expert
 
 MAX_ATTEMPTS = 100  # MAX_TEST_ATTEMPTS, `phyre/metrics.py:42`
 PASS_AT = (1, 3, 5)  # the paper's Pass@1/3/5 (Table "Results on Phyre test sets")
@@ -135,7 +140,7 @@ def spearman(a: np.ndarray, b: np.ndarray) -> float:
     return float(np.corrcoef(ra, rb)[0, 1])
 
 
-def mc_agreement(expert: object, task_ids: Sequence[str], per_task: int, k: int) -> dict:
+def mc_agreement(expert: Expert, task_ids: Sequence[str], per_task: int, k: int) -> dict:
     """Rank correlation of the MC expert with `expert.p_success` on held-out actions, and MC's cost.
 
     Per task: the model's top action among the held-out columns plus `per_task - 1` random valid ones.
@@ -154,7 +159,7 @@ def mc_agreement(expert: object, task_ids: Sequence[str], per_task: int, k: int)
     seconds = 0.0
     for task_id in task_ids:
         candidates = held_out[valid_mask(load_scene(task_id), held_out)]
-        scores = expert.p_success(task_id, candidates)  # type: ignore[attr-defined]
+        scores = expert.p_success(task_id, candidates)
         pick = [int(np.argmax(scores)), *rng.choice(len(candidates), per_task - 1, replace=False)]
         for i in pick:
             start = time.perf_counter()
@@ -195,7 +200,7 @@ def attempt_task(task_id: str, order: np.ndarray, known: np.ndarray) -> tuple[in
 
 
 def evaluate_ranked(model: ExpertNet, observations: torch.Tensor, cache: CacheStatuses, task_ids: Sequence[str],
-                    rank_size: int, jobs: int, cache_dir: object | None = None, progress: bool = True) -> EvalResult:
+                    rank_size: int, jobs: int, cache_dir: Path | None = None, progress: bool = True) -> EvalResult:
     """AUCCESS / Pass@k ranking the first `rank_size` actions of the shared set (PHYRE ranks 10,000).
 
     Attempts not in the cache are simulated (in `jobs` processes) and, with `cache_dir`, added to it
@@ -203,7 +208,6 @@ def evaluate_ranked(model: ExpertNet, observations: torch.Tensor, cache: CacheSt
     INVALID are dropped before ranking (`expert.validity`), as PHYRE drops invalid attempts.
     """
     from concurrent.futures import ProcessPoolExecutor
-    from pathlib import Path
 
     from tqdm import tqdm
 
@@ -230,6 +234,6 @@ def evaluate_ranked(model: ExpertNet, observations: torch.Tensor, cache: CacheSt
             extra_cols.append(cols)
             extra_statuses.append(statuses)
     if cache_dir is not None and sum(len(c) for c in extra_cols):
-        save_extra(Path(str(cache_dir)), np.concatenate(extra_rows), np.concatenate(extra_cols),
+        save_extra(cache_dir, np.concatenate(extra_rows), np.concatenate(extra_cols),
                    np.concatenate(extra_statuses))
     return result_of(attempts, rank_size)

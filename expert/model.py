@@ -28,7 +28,7 @@ RASTER_SIZE = 256  # `sim.render.raster` is 256 x 256
 OBS_SIZE = 64  # observation side: 256 px max-pooled 4x4 (thin bars survive max-pooling)
 FOURIER_BANDS = 4  # sin/cos of the action at pi * 2^k, k < 4
 CHECKPOINT_VERSION = 1
-DEFAULT_WIDTH = 16  # encoder channels: sized to train on 2 CPU cores in a session
+DEFAULT_WIDTH = 32  # encoder channels: trains on 2 CPU cores in a session (chosen on PHYRE cross fold 0)
 DEFAULT_HIDDEN = 128  # head width: 10,000 actions scored in well under 1 s on one core
 
 

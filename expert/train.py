@@ -9,8 +9,10 @@ p_success is calibrated to the cache (Bayes prior shift).
 
 from __future__ import annotations
 
+import hashlib
 import json
 import math
+import os
 import time
 from dataclasses import asdict, dataclass
 from pathlib import Path
@@ -26,7 +28,8 @@ from expert.model import DEFAULT_HIDDEN, DEFAULT_WIDTH, ExpertNet, ModelConfig, 
 from sim.phyre.tasks import all_task_ids, load_scene, split_task_ids
 
 MIRROR_SHIFT = 1.0 / 255  # a mirrored ball centre: 256 - x px, i.e. a0' = 1 - a0 + 1/255 (x = a0 * 255)
-OBS_CACHE = "observations-v1.npy"  # file in the cache folder: every task's observation, in all_task_ids order
+OBS_CACHE = "observations-{}.npy"  # in the cache folder: every task's observation, keyed by a fingerprint
+FINGERPRINT_TASKS = 5  # observations hashed to detect a change in `sim.render` (every 500th task)
 TRAIN_EVAL_TASKS = 250  # tasks of the training split scored in-sample when a split has no test side
 
 
@@ -40,7 +43,7 @@ class TrainConfig:
     actions_per_scene: int = 64
     positive_fraction: float = 0.25
     lr: float = 2e-3
-    weight_decay: float = 1e-5
+    weight_decay: float = 1e-3
     warmup: int = 100
     eval_every: int = 500
     mirror: bool = True
@@ -58,13 +61,21 @@ def split_sides(split: str) -> tuple[tuple[str, ...], tuple[str, ...]]:
 
 
 def observations(cache_dir: Path = DEFAULT_CACHE_DIR) -> torch.Tensor:
-    """Observations of all tasks (2500 x 7 x 64 x 64 uint8), computed once and kept in the cache folder."""
-    path = cache_dir / OBS_CACHE
+    """Observations of all tasks (2500 x 7 x 64 x 64 uint8), computed once and kept in the cache folder.
+
+    The file name carries a hash of a few tasks' observations, so a change in the renderer makes a
+    fresh file instead of training on stale pictures.
+    """
+    ids = all_task_ids()
+    probe = [observation(load_scene(t)) for t in ids[::len(ids) // FINGERPRINT_TASKS]]
+    path = cache_dir / OBS_CACHE.format(hashlib.md5(np.stack(probe).tobytes()).hexdigest()[:10])
     if path.exists():
         return torch.from_numpy(np.load(path))
     obs = np.stack([observation(load_scene(t)) for t in tqdm(all_task_ids(), desc="observations")])
     cache_dir.mkdir(parents=True, exist_ok=True)
-    np.save(path, obs)
+    tmp = path.with_suffix(f".{os.getpid()}.tmp.npy")
+    np.save(tmp, obs)
+    os.replace(tmp, path)
     return torch.from_numpy(obs)
 
 
