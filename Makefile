@@ -4,7 +4,10 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: install serve test bench clean
+INTEG := .venv-integrations
+INTEG_STAMP := $(INTEG)/.installed
+
+.PHONY: install serve test test-integrations bench clean
 
 $(STAMP): pyproject.toml clients/pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -22,9 +25,21 @@ serve: $(STAMP)
 test: $(STAMP)
 	$(BIN)/python -m pytest -q -m 'not slow'
 
+# verl's and TRL's own code driving vaora-client against a real server (a separate venv: ~2 GB).
+$(INTEG_STAMP): pyproject.toml clients/pyproject.toml
+	test -x $(INTEG)/bin/python || $(PYTHON) -m venv $(INTEG)
+	$(INTEG)/bin/pip install -q --upgrade pip
+	$(INTEG)/bin/pip install -q torch==2.13.0
+	$(INTEG)/bin/pip install -q -e '.[dev]' -e './clients[datasets]' verl==0.9.1 trl==1.20.0 transformers==5.10.4
+	touch $(INTEG_STAMP)
+
+test-integrations: $(INTEG_STAMP)
+	$(INTEG)/bin/python -m pytest -q -p no:cacheprovider tests/test_client_integrations.py \
+		tests/test_client_verl.py tests/test_client_trl.py tests/test_client_datasets.py
+
 bench: $(STAMP)
 	$(BIN)/python benchmarks/speed_phyre.py
 	$(BIN)/python benchmarks/fidelity_phyre.py
 
 clean:
-	rm -rf $(VENV)
+	rm -rf $(VENV) $(INTEG)

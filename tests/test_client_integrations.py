@@ -1,0 +1,102 @@
+"""verl's and TRL's own code driving vaora-client against the real server (`make test-integrations`).
+
+Runs where verl and trl are installed (the `.venv-integrations` of the Makefile); skipped elsewhere.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import httpx
+import pytest
+
+pytest.importorskip("verl", reason="verl runs in `make test-integrations` (.venv-integrations)")
+pytest.importorskip("trl", reason="trl runs in `make test-integrations` (.venv-integrations)")
+
+ROOT = Path(__file__).resolve().parents[1]
+TRACE = (ROOT / "tests" / "data" / "paper_traces" / "phyre.txt").read_text()
+TASKS = ["00006:166", "00002:050", "no-such-task"]  # 00006:166: the paper trace's action solves it
+TEXTS = [TRACE, "no reasoning at all <action>[120, 40, 10]</action>", TRACE]
+
+
+def _server_scores(url: str) -> list[dict]:
+    items = [{"env": "phyre", "task_id": t, "completion": c, "expert": "sim"} for t, c in zip(TASKS, TEXTS, strict=True)]
+    return httpx.post(url + "/reward", json={"items": items}, timeout=120).json()["results"]
+
+
+@pytest.mark.parametrize("manager", ["naive", "gdpo"])
+def test_verl_reward_loop_against_the_real_server(server, tmp_path: Path, manager: str) -> None:
+    import numpy as np
+    import torch
+    import verl
+    from omegaconf import OmegaConf
+    from test_client_verl import _tiny_tokenizer_dir
+    from transformers import AutoTokenizer
+    from verl import DataProto
+    from verl.experimental.reward_loop.reward_loop import RewardLoopWorker
+
+    config = OmegaConf.load(Path(verl.__file__).parent / "trainer/config/_generated_ppo_trainer.yaml")
+    tokenizer_dir = _tiny_tokenizer_dir(tmp_path / "tok")
+    OmegaConf.update(config, "actor_rollout_ref.model.path", tokenizer_dir)
+    OmegaConf.update(config, "reward.reward_manager.name", manager)
+    OmegaConf.update(
+        config, "reward.custom_reward_function",
+        {"path": "pkg://vaora_client.verl", "name": "compute_score",
+         "reward_kwargs": {"url": server.url, "expert": "sim"}},
+        force_add=True,
+    )
+    worker = RewardLoopWorker(config)
+    tokenizer = AutoTokenizer.from_pretrained(tokenizer_dir)
+    ids = [tokenizer(t)["input_ids"] for t in TEXTS]
+    width = max(map(len, ids))
+    responses = torch.tensor([row + [tokenizer.pad_token_id] * (width - len(row)) for row in ids])
+    prompts = torch.zeros((len(TEXTS), 2), dtype=torch.long)
+    mask = torch.cat([torch.ones_like(prompts), (responses != tokenizer.pad_token_id).long()], dim=1)
+    data = DataProto.from_dict(
+        tensors={"prompts": prompts, "responses": responses, "attention_mask": mask},
+        non_tensors={
+            "data_source": np.array(["vaora/phyre"] * len(TEXTS), dtype=object),
+            "reward_model": np.array([{"ground_truth": t, "style": "rule"} for t in TASKS], dtype=object),
+            "extra_info": np.array([{"task_id": t, "env": "phyre"} for t in TASKS], dtype=object),
+        },
+    )
+    outputs = worker.loop.run_until_complete(worker.compute_score_batch(data))
+    expected = _server_scores(server.url)
+    for out, want in zip(outputs[:2], expected[:2], strict=True):
+        assert out["reward_score"] == pytest.approx(want["score"])
+        assert out["reward_extra_info"]["grounding"] == pytest.approx(want["grounding"])
+    assert outputs[0]["reward_score"] > 2.0  # grounded, and its action solves the task (expert "sim": p = 1)
+    assert "error" in expected[2] and outputs[2]["reward_extra_info"]["error"]  # unknown task: an error, same keys
+    assert {tuple(o["reward_extra_info"]) for o in outputs} == {tuple(outputs[0]["reward_extra_info"])}
+
+
+def test_trl_grpo_step_against_the_real_server(server, tmp_path: Path) -> None:
+    import vaora_client.trl as vtrl
+    from datasets import Dataset
+    from tokenizers import Tokenizer, decoders, models, pre_tokenizers
+    from transformers import GPT2Config, GPT2LMHeadModel, PreTrainedTokenizerFast
+    from trl import GRPOConfig, GRPOTrainer
+
+    alphabet = sorted(pre_tokenizers.ByteLevel.alphabet())
+    vocab = {ch: i for i, ch in enumerate(alphabet)} | {"<eos>": len(alphabet)}
+    tok = Tokenizer(models.BPE(vocab=vocab, merges=[]))
+    tok.pre_tokenizer = pre_tokenizers.ByteLevel(add_prefix_space=False)
+    tok.decoder = decoders.ByteLevel()
+    tokenizer = PreTrainedTokenizerFast(tokenizer_object=tok, eos_token="<eos>", pad_token="<eos>")
+    model = GPT2LMHeadModel(GPT2Config(vocab_size=len(vocab), n_positions=64, n_embd=16, n_layer=1, n_head=2,
+                                       eos_token_id=len(alphabet), pad_token_id=len(alphabet)))
+    dataset = Dataset.from_dict({"prompt": ["solve: ", "push: "] * 2, "task_id": TASKS[:2] * 2, "env": ["phyre"] * 4})
+    args = GRPOConfig(
+        output_dir=str(tmp_path / "out"), per_device_train_batch_size=4, num_generations=4,
+        max_completion_length=6, max_steps=1, report_to=[], use_cpu=True, logging_steps=1,
+        save_strategy="no", multi_objective_aggregation="normalize_then_sum", reward_weights=[1.0, 1.0],
+    )
+    trainer = GRPOTrainer(
+        model=model, reward_funcs=vtrl.reward_funcs(("gated", "grounding"), url=server.url, expert="sim"),
+        args=args, train_dataset=dataset, processing_class=tokenizer,
+    )
+    trainer.train()
+    logged = trainer.state.log_history[0]
+    # Random tokens from an untrained model: no sections, no action, so the real service scores both
+    # components exactly 0 (a failed call would give None, which TRL logs as NaN).
+    assert logged["rewards/vaora_gated/mean"] == 0.0 and logged["rewards/vaora_grounding/mean"] == 0.0
