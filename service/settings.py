@@ -61,7 +61,7 @@ class Settings(BaseSettings):
     host: str = "127.0.0.1"
     port: int = Field(8000, ge=0, le=65535)
     workers: int = Field(default_factory=default_workers, ge=1, le=256)
-    envs: str = "phyre"
+    envs: str = "phyre,vtools"
     expert: ExpertName = "dqn"
     expert_split: str = "full"
     queue_limit: int = Field(DEFAULT_QUEUE_LIMIT, ge=1)

@@ -74,7 +74,7 @@ def url(tmp_path_factory: pytest.TempPathFactory) -> Iterator[str]:
 def test_every_endpoint(url: str) -> None:
     with vc.Client(url) as client:
         ids = client.tasks("phyre")
-        assert ids and client.tasks("phyre", split="cross1")
+        assert ids and client.tasks("phyre", split="cross1-test")
         task = ids[0]
         assert client.task("phyre", task).task_id == task
         assert client.image("phyre", task).startswith(b"\x89PNG")
