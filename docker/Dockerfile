@@ -9,6 +9,8 @@ ENV PYTHONDONTWRITEBYTECODE=1 \
     VAORA_PORT=8000
 
 WORKDIR /app
+# Node.js runs Virtual Tools on the original game's engine (chipmunk-js; VAORA_VTOOLS_ENGINE).
+RUN apt-get update && apt-get install -y --no-install-recommends nodejs && rm -rf /var/lib/apt/lists/*
 # CPU build of torch first, so the package install does not pull a CUDA build.
 RUN pip install --index-url https://download.pytorch.org/whl/cpu "torch>=2.13,<2.15"
 COPY pyproject.toml README.md ./
