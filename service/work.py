@@ -14,7 +14,6 @@ EXPERT_ENVS = ("phyre",)  # the shipped expert is trained on PHYRE (issue 5)
 # The expert scores actions in blocks of exactly this many (padded), so a p never depends on batching.
 EXPERT_BLOCK = 64
 P_CACHE_SIZE = 65_536  # expert p values kept per worker, keyed by (task, normalised action)
-POSITION_SCALE = 255.0  # PHYRE normalised -> pixel centre: x_f = a * 255 (`phyre/action_mappers.py:141-156`)
 
 
 @dataclass(frozen=True, slots=True)
@@ -225,9 +224,8 @@ def _normalized_phyre(actions: Any, action_space: str) -> Any:
     """PHYRE actions as the expert reads them, normalised [0, 1]^3 (pixel: image y down, r in 2..32)."""
     import numpy as np
 
-    from sim.coords import ImageFrame
     from sim.errors import BadActionError
-    from sim.phyre.actions import MAX_RADIUS, MIN_RADIUS
+    from sim.phyre.actions import pixel_to_normalized
 
     arr = np.asarray(actions, dtype=np.float64).reshape(-1, 3)
     if action_space == "normalized":
@@ -236,32 +234,7 @@ def _normalized_phyre(actions: Any, action_space: str) -> Any:
         raise BadActionError(
             f"unknown action_space {action_space!r}; known: normalized, pixel", field="action_space"
         )
-    frame = ImageFrame(256, 256)
-    wx, wy = frame.to_world(arr[:, 0], arr[:, 1])
-    # The simulator quantises a pixel action to the ball (int(wx), int(wy), round(r)) (sim/phyre/actions.py);
-    # pick normalised values that PHYRE's mapper (x_f = a * 255, r_f = 2 + a * 30) turns back into exactly
-    # that ball, so edge placements stay valid for the expert as they are for the simulator.
-    x = _exact_preimage(np.floor(wx), POSITION_SCALE, 0.0)
-    y = _exact_preimage(np.floor(wy), POSITION_SCALE, 0.0)
-    r = _exact_preimage(np.round(arr[:, 2]), float(MAX_RADIUS - MIN_RADIUS), float(MIN_RADIUS))
-    return np.stack([x, y, r], axis=1)
-
-
-def _exact_preimage(target: Any, scale: float, offset: float) -> Any:
-    """a with offset + a * scale == target exactly in float64 (where a neighbour of the quotient has it)."""
-    import numpy as np
-
-    base = (target - offset) / scale
-    out = base.copy()
-    found = offset + base * scale == target
-    down = up = base
-    for _ in range(4):
-        down, up = np.nextafter(down, -np.inf), np.nextafter(up, np.inf)
-        for candidate in (up, down):
-            hit = ~found & (offset + candidate * scale == target)
-            out[hit] = candidate[hit]
-            found |= hit
-    return out
+    return pixel_to_normalized(arr)
 
 
 def _dqn_p(state: _WorkerState, task_id: str, normalized: Any, cache: bool) -> Any:

@@ -82,3 +82,13 @@ def test_invalid_agrees_with_real_phyre_and_balls_are_placed_alike() -> None:
         else:
             assert reason is None, row
             assert [mapped.ball.x, mapped.ball.y, mapped.ball.r] == row["ball_px"]
+
+
+def test_pixel_to_normalized_maps_back_to_the_same_ball() -> None:
+    import numpy as np
+
+    from sim.phyre.actions import pixel_to_normalized
+
+    pixels = np.array([[2, 2, 2], [224, 224, 32], [51, 39, 23], [128.7, 200.2, 10.5], [3, 250, 3], [254, 254, 2]])
+    for pixel, normalized in zip(pixels, pixel_to_normalized(pixels), strict=True):
+        assert map_normalized(normalized) == map_pixel(pixel) and map_pixel(pixel).invalid_reason is None

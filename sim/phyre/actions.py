@@ -7,6 +7,8 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from functools import cache
 
+import numpy as np
+
 from sim.errors import BadActionError
 from sim.scene import Circle, Scene
 
@@ -93,6 +95,38 @@ def map_action(action: Sequence[float], action_space: str) -> MappedAction:
     raise BadActionError(
         f"unknown action_space {action_space!r}; known: {', '.join(ACTION_SPACES)}", field="action_space"
     )
+
+
+def pixel_to_normalized(actions: np.ndarray) -> np.ndarray:
+    """Pixel actions (N x 3) as normalised actions that PHYRE's mapper turns into the same balls.
+
+    `map_pixel` quantises to the ball (int(x), int(256 - y), round(r)); this picks, per component,
+    a value a in [0, 1] with a * 255 (or 2 + a * 30) equal to that ball's value exactly in float64,
+    so what the expert reads is what the simulator runs, edge placements included.
+    """
+    from sim.coords import ImageFrame
+
+    arr = np.asarray(actions, dtype=np.float64).reshape(-1, 3)
+    wx, wy = ImageFrame(256, 256).to_world(arr[:, 0], arr[:, 1])
+    x = _exact_preimage(np.floor(wx), float(POSITION_SCALE), 0.0)
+    y = _exact_preimage(np.floor(wy), float(POSITION_SCALE), 0.0)
+    r = _exact_preimage(np.round(arr[:, 2]), float(MAX_RADIUS - MIN_RADIUS), float(MIN_RADIUS))
+    return np.stack([x, y, r], axis=1)
+
+
+def _exact_preimage(target: np.ndarray, scale: float, offset: float) -> np.ndarray:
+    # a with offset + a * scale == target exactly (searched among the quotient's float neighbours).
+    base = (target - offset) / scale
+    out = base.copy()
+    found = offset + base * scale == target
+    down = up = base
+    for _ in range(4):
+        down, up = np.nextafter(down, -np.inf), np.nextafter(up, np.inf)
+        for candidate in (up, down):
+            hit = ~found & (offset + candidate * scale == target)
+            out[hit] = candidate[hit]
+            found |= hit
+    return out
 
 
 def _segment_distance(px: float, py: float, ax: float, ay: float, bx: float, by: float) -> float:
