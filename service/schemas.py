@@ -15,6 +15,9 @@ Name = Annotated[str, Field(min_length=1, max_length=64)]
 TaskId = Annotated[str, Field(min_length=1, max_length=128)]
 Label = Annotated[str, Field(max_length=64)]
 Expert = Literal["dqn", "mc", "sim", "none"]
+# Which shipped learned expert gates the reward: trained on all 25 templates, or on the 20 training
+# templates of one of the paper's three cross-task splits. None: the server's VAORA_EXPERT_SPLIT.
+ExpertSplit = Literal["full", "cross1", "cross2", "cross3"]
 MAX_ACTION_VALUES = 8  # an action is [x, y, r] (PHYRE) or [x, y] (Virtual Tools); more is an error
 MAX_OUTCOME_OBJECTS = 256
 MAX_OUTCOME_EVENTS = 64
@@ -145,6 +148,7 @@ class RewardItemIn(_In):
     task_id: TaskId | None = None
     completion: str
     expert: Expert | None = None
+    expert_split: ExpertSplit | None = None
     config: RewardConfigIn | None = None
     tool: Name | None = None
     outcome: OutcomeIn | None = None
@@ -189,6 +193,7 @@ class RewardItemIn(_In):
             tool=self.tool,
             outcome=None if self.outcome is None else self.outcome.model_dump(),
             expert_is_default=self.expert is None,
+            expert_split=self.expert_split,
         )
 
 
@@ -219,6 +224,7 @@ class DqnIn(_In):
     action_space: Name | None = None
     top_k: Annotated[int, Field(ge=1)] | None = None
     expert: Literal["dqn", "mc"] = "dqn"
+    expert_split: ExpertSplit | None = None
 
     def to_job(self, settings: Settings) -> DqnJob | ItemError:
         """The pool job, or the limit error."""
@@ -243,6 +249,7 @@ class DqnIn(_In):
             self.action_space,
             self.top_k,
             self.expert,
+            self.expert_split,
         )
 
 
@@ -362,6 +369,7 @@ class RewardOut(BaseModel):
     status: str | None
     invalid_reason: str | None
     expert: str
+    expert_split: str | None = None  # which shipped learned expert, when expert is "dqn"
 
 
 class RewardBatchOut(BaseModel):
@@ -385,6 +393,7 @@ class DqnOut(BaseModel):
     task_id: str
     action_space: str
     expert: str
+    expert_split: str | None = None
     p_success: list[float]
     top_k: list[RankedActionOut] | None = None
 

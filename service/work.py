@@ -83,6 +83,7 @@ class RewardJob:
     expert_is_default: bool = (
         False  # the item named no expert: an env the learned experts do not cover uses "sim"
     )
+    expert_split: str | None = None  # which shipped learned expert; None: the worker's default
 
 
 @dataclass(frozen=True, slots=True)
@@ -96,6 +97,7 @@ class DqnJob:
     action_space: str | None = None
     top_k: int | None = None
     expert: str = "dqn"
+    expert_split: str | None = None
 
 
 class ExpertUnavailableError(Exception):
@@ -109,6 +111,7 @@ class _WorkerState:
     dqn: Any = None
     dqn_error: str | None = "not loaded"
     p_cache: OrderedDict = field(default_factory=OrderedDict)
+    other_splits: dict[str, Any] = field(default_factory=dict)  # split -> expert, loaded on first use
 
 
 _STATE: _WorkerState | None = None  # this process's preloaded state (one per worker process)
@@ -237,7 +240,26 @@ def _normalized_phyre(actions: Any, action_space: str) -> Any:
     return pixel_to_normalized(arr)
 
 
-def _dqn_p(state: _WorkerState, task_id: str, normalized: Any, cache: bool) -> Any:
+def _dqn_model(state: _WorkerState, split: str | None) -> tuple[str, Any]:
+    """(split, expert) for a request: the preloaded default, or another shipped split loaded once."""
+    default = state.spec.expert_split
+    if split is None or split == default:
+        if state.dqn is None:
+            raise ExpertUnavailableError(
+                f"expert 'dqn' is not loaded ({state.dqn_error}); use expert 'sim' or 'none'"
+            )
+        return default, state.dqn
+    if split not in state.other_splits:
+        try:
+            import expert
+
+            state.other_splits[split] = expert.load(split=split)
+        except Exception as exc:  # a missing or broken checkpoint: this item's error, not a crash
+            raise ExpertUnavailableError(f"expert split {split!r} cannot be loaded ({type(exc).__name__}: {exc})") from None
+    return split, state.other_splits[split]
+
+
+def _dqn_p(state: _WorkerState, task_id: str, normalized: Any, cache: bool, split: str | None = None) -> Any:
     """The learned expert's p for each action, computed in blocks of exactly EXPERT_BLOCK valid actions.
 
     A block is padded with copies of its first action, so every action's p is bitwise the same whatever
@@ -249,8 +271,9 @@ def _dqn_p(state: _WorkerState, task_id: str, normalized: Any, cache: bool) -> A
     import sim
     from expert.validity import valid_mask
 
+    split, model = _dqn_model(state, split)
     out = np.zeros(len(normalized), dtype=np.float64)
-    keys = [(task_id, row.tobytes()) for row in normalized] if cache else []
+    keys = [(split, task_id, row.tobytes()) for row in normalized] if cache else []
     missing = []
     for i in range(len(normalized)):
         if cache and keys[i] in state.p_cache:
@@ -264,7 +287,7 @@ def _dqn_p(state: _WorkerState, task_id: str, normalized: Any, cache: bool) -> A
             rows = valid[start : start + EXPERT_BLOCK]
             block = normalized[rows]
             padded = np.concatenate([block, np.repeat(block[:1], EXPERT_BLOCK - len(block), axis=0)])
-            out[rows] = np.asarray(state.dqn.p_success(task_id, padded), dtype=np.float64)[: len(block)]
+            out[rows] = np.asarray(model.p_success(task_id, padded), dtype=np.float64)[: len(block)]
     if cache:
         for i in todo:
             state.p_cache[keys[i]] = float(out[i])
@@ -280,7 +303,7 @@ def prepare_chunk(jobs: list[Any]) -> None:
     state = _state()
     if state.dqn is None:
         return
-    by_task: dict[str, list[tuple[float, float, float]]] = {}
+    by_task: dict[tuple[str | None, str], list[tuple[float, float, float]]] = {}
     for job in jobs:
         if job.kind != "reward" or job.outcome is not None or job.env not in EXPERT_ENVS:
             continue
@@ -288,12 +311,18 @@ def prepare_chunk(jobs: list[Any]) -> None:
             continue
         action = parse_action(job.completion, job.config)
         if action is not None:
-            by_task.setdefault(job.task_id, []).append(action)
-    for task_id, actions in by_task.items():
-        _expert_p("dqn", "phyre", task_id, actions, "pixel", cache=True)
+            by_task.setdefault((job.expert_split, job.task_id), []).append(action)
+    for (split, task_id), actions in by_task.items():
+        try:
+            _expert_p("dqn", "phyre", task_id, actions, "pixel", cache=True, split=split)
+        except ExpertUnavailableError:
+            continue  # each item then answers its own expert_unavailable error
 
 
-def _expert_p(name: str, env: str, task_id: str, actions: Any, action_space: str, cache: bool = False) -> Any:
+def _expert_p(
+    name: str, env: str, task_id: str, actions: Any, action_space: str, cache: bool = False,
+    split: str | None = None,
+) -> Any:
     """p_success of each action from a learned expert ("dqn" or "mc"), as a float array."""
     import numpy as np
 
@@ -304,12 +333,7 @@ def _expert_p(name: str, env: str, task_id: str, actions: Any, action_space: str
         )
     normalized = _normalized_phyre(actions, action_space)
     if name == "dqn":
-        state = _state()
-        if state.dqn is None:
-            raise ExpertUnavailableError(
-                f"expert 'dqn' is not loaded ({state.dqn_error}); use expert 'sim' or 'none'"
-            )
-        return _dqn_p(state, task_id, normalized, cache)
+        return _dqn_p(_state(), task_id, normalized, cache, split)
     try:
         import expert
 
@@ -325,14 +349,16 @@ class _Unsupported(Exception):
     pass
 
 
-def _p_of(expert_name: str, env: str, outcome: Any, pixel_action: Sequence[float] | None) -> float | None:
+def _p_of(
+    expert_name: str, env: str, outcome: Any, pixel_action: Sequence[float] | None, split: str | None = None
+) -> float | None:
     if expert_name == "none":
         return 1.0
     if expert_name == "sim":
         return 1.0 if outcome.action_status == "SOLVED" else 0.0
     if pixel_action is None or outcome.action_status in (None, "INVALID") or outcome.task_id is None:
         return 0.0  # the gate is 0 without a valid, executed action: no expert call
-    return float(_expert_p(expert_name, env, outcome.task_id, [pixel_action], "pixel", cache=True)[0])
+    return float(_expert_p(expert_name, env, outcome.task_id, [pixel_action], "pixel", cache=True, split=split)[0])
 
 
 def _reward(job: RewardJob) -> Done | ItemError:
@@ -366,7 +392,7 @@ def _reward(job: RewardJob) -> Done | ItemError:
         expert_name = "sim"
     if job.expert is not None or job.outcome is None:
         try:
-            outcome = outcome.with_p_success(_p_of(expert_name, env_name, outcome, action))
+            outcome = outcome.with_p_success(_p_of(expert_name, env_name, outcome, action, job.expert_split))
         except _Unsupported as exc:
             return item_error("expert_unsupported", "expert", str(exc))
     try:
@@ -377,6 +403,7 @@ def _reward(job: RewardJob) -> Done | ItemError:
     value["status"] = outcome.action_status
     value["invalid_reason"] = outcome.invalid_reason
     value["expert"] = expert_name if job.expert is not None or job.outcome is None else "outcome"
+    value["expert_split"] = (job.expert_split or _state().spec.expert_split) if value["expert"] == "dqn" else None
     return Done(value, rollouts=rollouts, cache_hits=hits)
 
 
@@ -389,7 +416,7 @@ def _dqn(job: DqnJob) -> Done | ItemError:
     env.scene(job.task_id)  # unknown task ids raise UnknownTaskError
     space = _default_space(env, job.action_space)
     try:
-        p = _expert_p(job.expert, env.name, job.task_id, job.actions, space)
+        p = _expert_p(job.expert, env.name, job.task_id, job.actions, space, split=job.expert_split)
     except _Unsupported as exc:
         return item_error("expert_unsupported", "env", str(exc))
     p = np.clip(np.nan_to_num(p, nan=0.0), 0.0, 1.0)
@@ -398,6 +425,7 @@ def _dqn(job: DqnJob) -> Done | ItemError:
         "task_id": job.task_id,
         "action_space": space,
         "expert": job.expert,
+        "expert_split": (job.expert_split or _state().spec.expert_split) if job.expert == "dqn" else None,
         "p_success": [float(v) for v in p],
     }
     if job.top_k is not None:
