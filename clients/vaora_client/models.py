@@ -63,6 +63,8 @@ class RewardItem:
         completion: The model's full text.
         expert: `dqn`, `mc`, `sim` or `none`; the service's default when None.
         config: Reward configuration overrides; the service's defaults when None.
+        expert_split: Which shipped learned expert (`full`, `cross1`, `cross2`, `cross3`); the
+            service's default when None.
     """
 
     env: str
@@ -70,6 +72,7 @@ class RewardItem:
     completion: str
     expert: str | None = None
     config: Mapping[str, Any] | None = None
+    expert_split: str | None = None
 
     def to_json(self) -> dict[str, Any]:
         """The request body of this item."""
@@ -79,6 +82,7 @@ class RewardItem:
                 "task_id": self.task_id,
                 "completion": self.completion,
                 "expert": self.expert,
+                "expert_split": self.expert_split,
                 "config": None if self.config is None else dict(self.config),
             }
         )

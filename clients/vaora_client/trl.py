@@ -45,6 +45,7 @@ class ServiceSettings:
     Args:
         url: Service URL; `$VAORA_URL` (read in the process that scores), then http://127.0.0.1:8000.
         expert: `dqn`, `mc`, `sim` or `none`; the service default when None.
+        expert_split: Shipped learned expert (`full`, `cross1`-`cross3`); the service default when None.
         timeout_s: Read timeout per batch request.
         max_batch_size: Items per HTTP request.
         task_id_column: Dataset column with the task id.
@@ -54,6 +55,7 @@ class ServiceSettings:
 
     url: str | None = None
     expert: str | None = None
+    expert_split: str | None = None
     timeout_s: float = 120.0
     max_batch_size: int = DEFAULT_MAX_BATCH_SIZE
     task_id_column: str = "task_id"
@@ -161,6 +163,7 @@ class VaoraReward:
                 task_id=str(task),
                 completion=completion_text(completion),
                 expert=settings.expert,
+                expert_split=settings.expert_split,
             )
             for env, task, completion in zip(envs, task_ids, completions, strict=True)
         ]

@@ -78,6 +78,7 @@ async def compute_score(
     *,
     url: str | None = None,
     expert: str | None = None,
+    expert_split: str | None = None,
     timeout_s: float | None = None,
     max_batch_size: int = DEFAULT_MAX_BATCH_SIZE,
     linger_s: float = DEFAULT_LINGER_S,
@@ -98,6 +99,7 @@ async def compute_score(
         extra_info: verl's extra_info column (`task_id`, `env`, ...).
         url: Service URL; `$VAORA_URL`, then http://127.0.0.1:8000.
         expert: `dqn`, `mc`, `sim` or `none`; the service default when None.
+        expert_split: Shipped learned expert (`full`, `cross1`-`cross3`: the split you train on).
         timeout_s: Read timeout per batch request.
         max_batch_size: Items per HTTP request.
         linger_s: How long a batch waits for more rollouts.
@@ -111,7 +113,8 @@ async def compute_score(
     info = extra_info or {}
     task_id = info.get("task_id", ground_truth)
     item = RewardItem(
-        env=_env(data_source, info), task_id=str(task_id), completion=solution_str, expert=expert
+        env=_env(data_source, info), task_id=str(task_id), completion=solution_str, expert=expert,
+        expert_split=expert_split,
     )
     coalescer = _coalescer(url_from_env(url), timeout_s, max_batch_size, linger_s)
     try:
