@@ -55,6 +55,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--mc-k", type=int, default=16)
     p.add_argument("--threads", type=int, default=1)
     p.add_argument("--dir", type=Path, default=DEFAULT_CACHE_DIR)
+    p.add_argument("--update-card", action="store_true", help="write the results into the checkpoint's model card")
     p.set_defaults(func=_eval)
 
 
@@ -112,4 +113,25 @@ def _eval(args: argparse.Namespace) -> int:
         report["mc_agreement"] = mc_agreement(expert, test_ids[:: max(1, len(test_ids) // args.mc_tasks)][:args.mc_tasks],
                                               args.mc_per_task, args.mc_k)
     print(json.dumps(report))
+    if args.update_card:
+        _update_card(path.with_suffix(".md"), report)
     return 0
+
+
+CARD_EVAL = "\n## Evaluation (`vaora expert eval`)\n"
+
+
+def _update_card(card: Path, report: dict) -> None:
+    """Replace the card's evaluation section with this report (AUCCESS in %, Pass@k as fractions)."""
+    head = card.read_text().split(CARD_EVAL)[0].rstrip("\n") + "\n"
+    lines = [f"Test tasks of `{report['split']}`.", "", "| ranker | candidates | AUCCESS | Pass@1 | Pass@3 | Pass@5 |",
+             "|---|---|---|---|---|---|"]
+    for name in ("ranked", "model", "random", "oracle"):
+        if name in report:
+            r = report[name]
+            lines.append(f"| {name if name != 'model' else 'model (cached only)'} | {r['candidates']} | {r['auccess']} "
+                         f"| {r['pass@1']} | {r['pass@3']} | {r['pass@5']} |")
+    if "mc_agreement" in report:
+        lines += ["", f"MC expert vs this model: {json.dumps(report['mc_agreement'])}"]
+    lines += ["", "Command: `vaora " + " ".join(shlex.quote(a) for a in sys.argv[1:]) + "`", ""]
+    card.write_text(head + CARD_EVAL + "\n" + "\n".join(lines))
