@@ -19,6 +19,7 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
+from sim.coords import ImageFrame
 from sim.phyre.actions import MAX_RADIUS, MIN_RADIUS, POSITION_SCALE
 from sim.render import raster
 from sim.scene import Scene
@@ -80,10 +81,16 @@ def action_features(actions: torch.Tensor) -> torch.Tensor:
 
 
 def sample_points(actions: torch.Tensor) -> torch.Tensor:
-    """Grid-sample points (N x 5 x 2, in [-1, 1], y down) at the ball centre and at distance r around it."""
-    x = actions[:, 0] * POSITION_SCALE / RASTER_SIZE * 2 - 1
-    y = 1 - actions[:, 1] * POSITION_SCALE / RASTER_SIZE * 2
-    r = (MIN_RADIUS + actions[:, 2] * (MAX_RADIUS - MIN_RADIUS)) / RASTER_SIZE * 2
+    """Grid-sample points (N x 5 x 2, in [-1, 1], y down) at the ball centre and at distance r around it.
+
+    World to image goes through `sim.coords.ImageFrame` (the one conversion); image pixels (edges at
+    0 and 256) then map linearly onto grid_sample's [-1, 1] (align_corners=False).
+    """
+    frame = ImageFrame(RASTER_SIZE, RASTER_SIZE)
+    x, y = frame.to_image(actions[:, 0] * POSITION_SCALE, actions[:, 1] * POSITION_SCALE)
+    r = frame.length_to_image(MIN_RADIUS + actions[:, 2] * (MAX_RADIUS - MIN_RADIUS))
+    half = RASTER_SIZE / 2
+    x, y, r = x / half - 1, y / half - 1, r / half
     zero = torch.zeros_like(r)
     dx = torch.stack([zero, -r, r, zero, zero], dim=1)
     dy = torch.stack([zero, zero, zero, r, -r], dim=1)  # +r is below the ball (image y down)
