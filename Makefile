@@ -35,7 +35,7 @@ $(INTEG_STAMP): pyproject.toml clients/pyproject.toml
 
 test-integrations: $(INTEG_STAMP)
 	$(INTEG)/bin/python -m pytest -q -p no:cacheprovider tests/test_client_integrations.py \
-		tests/test_client_verl.py tests/test_client_trl.py tests/test_client_datasets.py
+		tests/test_client_verl.py tests/test_client_trl.py tests/test_client_datasets.py tests/test_client_live.py
 
 bench: $(STAMP)
 	$(BIN)/python benchmarks/speed_phyre.py
