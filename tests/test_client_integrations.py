@@ -26,13 +26,9 @@ def _server_scores(url: str) -> list[dict]:
 
 @pytest.mark.parametrize("manager", ["naive", "gdpo"])
 def test_verl_reward_loop_against_the_real_server(server, tmp_path: Path, manager: str) -> None:
-    import numpy as np
-    import torch
     import verl
     from omegaconf import OmegaConf
-    from test_client_verl import _tiny_tokenizer_dir
-    from transformers import AutoTokenizer
-    from verl import DataProto
+    from test_client_verl import _reward_loop_batch, _tiny_tokenizer_dir
     from verl.experimental.reward_loop.reward_loop import RewardLoopWorker
 
     config = OmegaConf.load(Path(verl.__file__).parent / "trainer/config/_generated_ppo_trainer.yaml")
@@ -46,20 +42,7 @@ def test_verl_reward_loop_against_the_real_server(server, tmp_path: Path, manage
         force_add=True,
     )
     worker = RewardLoopWorker(config)
-    tokenizer = AutoTokenizer.from_pretrained(tokenizer_dir)
-    ids = [tokenizer(t)["input_ids"] for t in TEXTS]
-    width = max(map(len, ids))
-    responses = torch.tensor([row + [tokenizer.pad_token_id] * (width - len(row)) for row in ids])
-    prompts = torch.zeros((len(TEXTS), 2), dtype=torch.long)
-    mask = torch.cat([torch.ones_like(prompts), (responses != tokenizer.pad_token_id).long()], dim=1)
-    data = DataProto.from_dict(
-        tensors={"prompts": prompts, "responses": responses, "attention_mask": mask},
-        non_tensors={
-            "data_source": np.array(["vaora/phyre"] * len(TEXTS), dtype=object),
-            "reward_model": np.array([{"ground_truth": t, "style": "rule"} for t in TASKS], dtype=object),
-            "extra_info": np.array([{"task_id": t, "env": "phyre"} for t in TASKS], dtype=object),
-        },
-    )
+    data = _reward_loop_batch(tokenizer_dir, TEXTS, TASKS)
     outputs = worker.loop.run_until_complete(worker.compute_score_batch(data))
     expected = _server_scores(server.url)
     for out, want in zip(outputs[:2], expected[:2], strict=True):

@@ -109,15 +109,34 @@ def _tiny_tokenizer_dir(path: Path) -> str:
     return str(path)
 
 
+def _reward_loop_batch(tokenizer_dir: str, texts: list[str], task_ids: list[str]):  # -> verl.DataProto
+    """A verl batch of decoded-response rollouts, as verl's reward loop receives it."""
+    import numpy as np
+    import torch
+    from transformers import AutoTokenizer
+    from verl import DataProto
+
+    tokenizer = AutoTokenizer.from_pretrained(tokenizer_dir)
+    ids = [tokenizer(t)["input_ids"] for t in texts]
+    width = max(map(len, ids))
+    responses = torch.tensor([row + [tokenizer.pad_token_id] * (width - len(row)) for row in ids])
+    prompts = torch.zeros((len(texts), 2), dtype=torch.long)
+    mask = torch.cat([torch.ones_like(prompts), (responses != tokenizer.pad_token_id).long()], dim=1)
+    return DataProto.from_dict(
+        tensors={"prompts": prompts, "responses": responses, "attention_mask": mask},
+        non_tensors={
+            "data_source": np.array(["vaora/phyre"] * len(texts), dtype=object),
+            "reward_model": np.array([{"ground_truth": t, "style": "rule"} for t in task_ids], dtype=object),
+            "extra_info": np.array([{"task_id": t, "env": "phyre"} for t in task_ids], dtype=object),
+        },
+    )
+
+
 @pytest.mark.parametrize("manager", ["naive", "gdpo"])
 def test_verl_reward_loop_worker_drives_compute_score(tmp_path: Path, manager: str) -> None:
     pytest.importorskip("verl")
-    import numpy as np
-    import torch
     import verl
     from omegaconf import OmegaConf
-    from transformers import AutoTokenizer
-    from verl import DataProto
     from verl.experimental.reward_loop.reward_loop import RewardLoopWorker
 
     config = OmegaConf.load(Path(verl.__file__).parent / "trainer/config/_generated_ppo_trainer.yaml")
@@ -139,22 +158,7 @@ def test_verl_reward_loop_worker_drives_compute_score(tmp_path: Path, manager: s
             force_add=True,
         )
         worker = RewardLoopWorker(config)
-        tokenizer = AutoTokenizer.from_pretrained(tokenizer_dir)
-        ids = [tokenizer(t)["input_ids"] for t in texts]
-        width = max(map(len, ids))
-        responses = torch.tensor([row + [tokenizer.pad_token_id] * (width - len(row)) for row in ids])
-        prompts = torch.zeros((len(texts), 2), dtype=torch.long)
-        mask = torch.cat([torch.ones_like(prompts), (responses != tokenizer.pad_token_id).long()], dim=1)
-        data = DataProto.from_dict(
-            tensors={"prompts": prompts, "responses": responses, "attention_mask": mask},
-            non_tensors={
-                "data_source": np.array(["vaora/phyre"] * len(texts), dtype=object),
-                "reward_model": np.array(
-                    [{"ground_truth": t, "style": "rule"} for t in task_ids], dtype=object
-                ),
-                "extra_info": np.array([{"task_id": t, "env": "phyre"} for t in task_ids], dtype=object),
-            },
-        )
+        data = _reward_loop_batch(tokenizer_dir, texts, task_ids)
         outputs = worker.loop.run_until_complete(worker.compute_score_batch(data))
         seen = [item["completion"] for item in server.attempts("/reward")[0].body["items"]]
     assert seen == texts  # verl's decode of the response tokens reached the service
