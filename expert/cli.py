@@ -1,4 +1,4 @@
-"""`vaora expert cache|train|eval`: build the action cache, train a checkpoint, evaluate one."""
+"""`vaora expert cache|train|eval|blend`: build the action cache, train a checkpoint, evaluate one, blend one."""
 
 from __future__ import annotations
 
@@ -73,6 +73,12 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--update-card", action="store_true", help="write the results into the checkpoint's model card")
     p.set_defaults(func=_eval)
 
+    p = sub.add_parser("blend", help="copy a stacked checkpoint with its logit blended toward the pixel model's")
+    p.add_argument("--weights", type=Path, required=True, help="stacked checkpoint to copy")
+    p.add_argument("--blend", type=float, required=True, help="weight w of the object network's correction, in [0, 1]")
+    p.add_argument("--out", type=Path, required=True, help="where the copy goes (and its card beside it)")
+    p.set_defaults(func=_blend)
+
 
 def _cache(args: argparse.Namespace) -> int:
     from expert.cache import build
@@ -96,6 +102,23 @@ def _cache(args: argparse.Namespace) -> int:
     else:
         written = build(args.dir, args.actions, args.jobs)
     print(json.dumps({"cache": str(args.dir), "actions_per_task": args.actions, "shards_written": written}))
+    return 0
+
+
+def _blend(args: argparse.Namespace) -> int:
+    from expert.stacked import with_blend
+
+    try:
+        with_blend(args.weights, args.out, args.blend)
+    except ValueError as exc:
+        print(exc, file=sys.stderr)
+        return 2
+    card = args.weights.with_suffix(".md")
+    if card.exists() and card.resolve() != args.out.with_suffix(".md").resolve():
+        note = (f"\n- **Blend**: w = {args.blend} (logit = z_base + w·correction), set by "
+                f"`vaora expert blend --weights {args.weights} --blend {args.blend} --out {args.out}`.\n")
+        args.out.with_suffix(".md").write_text(card.read_text() + note)
+    print(json.dumps({"out": str(args.out), "blend": args.blend}))
     return 0
 
 

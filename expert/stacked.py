@@ -4,6 +4,11 @@ p = sigmoid(z_base(task, a) + f(objects, a, template, task, z_base)), where z_ba
 pixel model (`expert.model.ExpertNet`, its calibrated logit) and f is `expert.objnet.ObjectNet`.
 The checkpoint holds both networks, so it is self-contained. Tasks and templates the object network
 never trained on are scored with its "unknown" embeddings (id 0).
+
+A checkpoint may carry a `blend` weight w: the logit is then z_base + w·f, the average of the two
+models' logits weighted (1 − w, w). On templates the object network never saw, its correction
+over-reaches (it learned task and template specifics); w = 0.5 keeps the within-task ranking it adds
+while the pixel model keeps the calibration across templates (`expert/README.md` has the numbers).
 """
 
 from __future__ import annotations
@@ -53,8 +58,9 @@ class StackedExpert:
     """The scorer: same interface as `expert.scorer.Expert` (`p_success(task_id, actions)`)."""
 
     def __init__(self, base: ExpertNet, base_offset: float, net: ObjectNet, vocab: Vocabulary, split: str,
-                 device: str = "cpu") -> None:
+                 device: str = "cpu", blend: float = 1.0) -> None:
         self.base = base.eval()
+        self.blend = blend
         self.base_offset = base_offset
         self.net = net.eval()
         self.vocab = vocab
@@ -94,7 +100,10 @@ class StackedExpert:
             if block and n < block:
                 part = torch.cat([part, part[:1].repeat(block - n, 1)])
             z = base_logits(self.base, self.base_offset, enc, part)
-            out.append(self.net(arrays, template, task, part[None], z[None])[0][:n])
+            stacked = self.net(arrays, template, task, part[None], z[None])[0]
+            if self.blend != 1.0:
+                stacked = z + self.blend * (stacked - z)
+            out.append(stacked[:n])
         return torch.cat(out) if out else torch.zeros(0)
 
     def p_success(
@@ -119,12 +128,25 @@ def _full(state: dict) -> dict:
     return {k: (v.float() if v.is_floating_point() else v) for k, v in state.items()}
 
 
-def save(path: Path, base: ExpertNet, base_offset: float, net: ObjectNet, vocab: Vocabulary, meta: dict) -> None:
+def save(path: Path, base: ExpertNet, base_offset: float, net: ObjectNet, vocab: Vocabulary, meta: dict,
+         blend: float = 1.0) -> None:
     """One self-contained checkpoint (float16 weights)."""
     path.parent.mkdir(parents=True, exist_ok=True)
     torch.save({"kind": KIND, "version": 1, "base_config": asdict(base.config), "base_state": _half(base.state_dict()),
                 "base_offset": base_offset, "config": asdict(net.config), "state_dict": _half(net.state_dict()),
-                "task_ids": list(vocab.task_ids), "meta": meta}, path)
+                "task_ids": list(vocab.task_ids), "meta": meta, "blend": blend}, path)
+
+
+def with_blend(source: Path, out: Path, blend: float) -> None:
+    """A copy of a stacked checkpoint whose p uses `blend` (the networks are unchanged)."""
+    data = torch.load(source, map_location="cpu", weights_only=True)
+    if data.get("kind") != KIND:
+        raise ValueError(f"{source} is not a stacked checkpoint")
+    if not 0.0 <= blend <= 1.0:
+        raise ValueError(f"blend must lie in [0, 1], not {blend}")
+    data["blend"] = float(blend)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    torch.save(data, out)
 
 
 def load(data: dict, split: str, device: str = "cpu") -> StackedExpert:
@@ -134,4 +156,4 @@ def load(data: dict, split: str, device: str = "cpu") -> StackedExpert:
     net = ObjectNet(ObjectConfig(**data["config"]))
     net.load_state_dict(_full(data["state_dict"]))
     return StackedExpert(base.to(device), float(data["base_offset"]), net.to(device),
-                         Vocabulary(tuple(data["task_ids"])), split, device)
+                         Vocabulary(tuple(data["task_ids"])), split, device, float(data.get("blend", 1.0)))
