@@ -21,6 +21,7 @@ __all__ = [
     "ON_ERROR",
     "RESULT_KEYS",
     "compute_score",
+    "task_of",
 ]
 
 # Every result dict has exactly these keys (verl stacks each key across the batch into reward_extra_info).
@@ -60,12 +61,24 @@ def _coalescer(url: str, timeout_s: float | None, max_batch_size: int, linger_s:
     return per_loop[key]
 
 
-def _env(data_source: str, extra_info: Mapping[str, Any]) -> str:
-    if extra_info.get("env"):
-        return str(extra_info["env"])
-    if data_source and data_source.startswith(DATA_SOURCE_PREFIX):
-        return data_source[len(DATA_SOURCE_PREFIX) :]
-    return DEFAULT_ENV
+def task_of(data_source: str, extra_info: Mapping[str, Any] | None, ground_truth: Any = None) -> tuple[str, str]:
+    """(env, task id) of a verl row: `extra_info["task_id"]` (else `ground_truth`), and `extra_info["env"]`,
+    else `data_source` minus `vaora/`, else `phyre`.
+
+    Raises:
+        ValueError: No task id.
+    """
+    info = extra_info or {}
+    task_id = info.get("task_id", ground_truth)
+    if task_id is None or not str(task_id).strip():
+        raise ValueError("no task id: give extra_info['task_id'] or reward_model.ground_truth")
+    if info.get("env"):
+        env = str(info["env"])
+    elif data_source and str(data_source).startswith(DATA_SOURCE_PREFIX):
+        env = str(data_source)[len(DATA_SOURCE_PREFIX) :]
+    else:
+        env = DEFAULT_ENV
+    return env, str(task_id)
 
 
 def _failed(message: str) -> dict[str, float | bool | str]:
@@ -135,13 +148,10 @@ async def compute_score(
     del kwargs
     if on_error not in ON_ERROR:
         raise ValueError(f"on_error must be one of {ON_ERROR}, got {on_error!r}")
-    info = extra_info or {}
-    task_id = info.get("task_id", ground_truth)
-    if task_id is None or not str(task_id).strip():
-        raise ValueError("no task id: give extra_info['task_id'] or reward_model.ground_truth")
+    env, task_id = task_of(data_source, extra_info, ground_truth)
     item = RewardItem(
-        env=_env(data_source, info),
-        task_id=str(task_id),
+        env=env,
+        task_id=task_id,
         completion=solution_str,
         expert=expert,
         expert_split=expert_split,
