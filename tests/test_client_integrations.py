@@ -105,7 +105,7 @@ def test_readme_verl_yaml_drives_verls_reward_loop(server, tmp_path: Path) -> No
     from verl.utils.config import omega_conf_to_dataclass
 
     plain, gdpo = (OmegaConf.create(text.replace("127.0.0.1:8000", server.url.removeprefix("http://")))
-                   for text in _readme_blocks("yaml"))
+                   for text in _readme_blocks("yaml")[:2])  # the single-turn blocks; multi-turn ones follow
     base = OmegaConf.load(Path(verl.__file__).parent / "trainer/config/_generated_ppo_trainer.yaml")
     tokenizer_dir = _tiny_tokenizer_dir(tmp_path / "tok")
     OmegaConf.update(base, "actor_rollout_ref.model.path", tokenizer_dir)
