@@ -160,6 +160,20 @@ def test_two_turn_episode_through_verls_agent_loop(server, tmp_path: Path) -> No
     generated = [tok for tok, m in zip(output.batch["responses"][0].tolist(), mask, strict=True) if m]
     assert tokenizer.decode(generated) == MISS + TRACE
 
+    # verl's advantage step (0.9.1's legacy trainer, `trainer.use_v1=false`) reads GDPO's two rewards
+    # from the episodes' reward_extra_info; one group of two: the solved episode above the garbage one.
+    import numpy as np
+    from omegaconf import OmegaConf
+    from verl.trainer.ppo.ray_trainer import compute_advantage
+
+    output.batch["token_level_rewards"] = output.batch["rm_scores"]
+    output.non_tensor_batch["uid"] = np.array(["group", "group"], dtype=object)
+    algorithm = OmegaConf.merge(config.algorithm, {})
+    OmegaConf.set_struct(algorithm, False)  # gdpo_reward_keys is not in verl's schema: `+algorithm.` adds it
+    algorithm.gdpo_reward_keys = ["gated", "grounding"]
+    advantages = compute_advantage(output, "gdpo", config=algorithm).batch["advantages"]
+    assert advantages[0][mask.index(1)] > 0 > advantages[1][0]
+
 
 def test_one_attempt_scores_as_reward(server, tmp_path: Path) -> None:
     config = _config(tmp_path, server.url, 1, _rows([TASK]))

@@ -20,6 +20,7 @@ data:
 actor_rollout_ref:
   rollout:
     name: vllm                                  # or sglang
+    n: 4                                        # episodes per task: GRPO compares them
     multi_turn:
       enable: true
       max_assistant_turns: 2                    # at least max_attempts, or verl ends episodes sooner
@@ -28,6 +29,7 @@ actor_rollout_ref:
       agent_loop_config_path: clients/examples/verl_multiturn/agent_loop.yaml
 
 algorithm:
-  adv_estimator: gdpo                           # or grpo: the episode score is the reward either way
-  gdpo_reward_keys: [gated, grounding]          # the episode's two components (reward_extra_info)
-  gdpo_reward_weights: [1.0, 1.0]
+  adv_estimator: grpo                           # on the episode score
+# GDPO on the episode's two components needs verl 0.9.1's legacy trainer (its V1 trainer's advantage step
+# reads only rm_scores): trainer.use_v1=false algorithm.adv_estimator=gdpo
+# +algorithm.gdpo_reward_keys=[gated,grounding] (both are in reward_extra_info)
