@@ -133,8 +133,11 @@ def _feedback(url: str, attempts: list[str]) -> dict:
 
 
 def test_two_turn_episode_through_verls_agent_loop(server, tmp_path: Path) -> None:
+    from vaora_client.verl_multiturn import AGENT_NAME
+
     other = "00002:050"
     config = _config(tmp_path, server.url, 2, _rows([TASK, other]))
+    assert config.actor_rollout_ref.rollout.agent.default_agent_loop == AGENT_NAME  # the rows name no loop
     output, policy, tokenizer = _rollout(config, {TASK: [MISS, TRACE], other: [GARBAGE, ""]})
     first, both = _feedback(server.url, [MISS]), _feedback(server.url, [MISS, TRACE])
 

@@ -62,10 +62,14 @@ class EpisodeSettings:
     on_error: str = "raise"
 
     def __post_init__(self) -> None:
-        if isinstance(self.max_attempts, bool) or not isinstance(self.max_attempts, int) or not (
-            1 <= self.max_attempts <= MAX_ATTEMPTS
+        if (
+            isinstance(self.max_attempts, bool)
+            or not isinstance(self.max_attempts, int)
+            or not (1 <= self.max_attempts <= MAX_ATTEMPTS)
         ):
-            raise ValueError(f"max_attempts must be an integer in 1..{MAX_ATTEMPTS}, got {self.max_attempts!r}")
+            raise ValueError(
+                f"max_attempts must be an integer in 1..{MAX_ATTEMPTS}, got {self.max_attempts!r}"
+            )
         if self.on_error not in ON_ERROR:
             raise ValueError(f"on_error must be one of {ON_ERROR}, got {self.on_error!r}")
 
@@ -169,4 +173,6 @@ class FeedbackEpisode:
             self._errors.record(ItemError(exc.message, index=0, code=exc.code, field=exc.field))
         else:
             raise exc  # a wrong setting: every episode would fail the same way
-        return Turn(text=f"The reward service could not score this attempt: {exc.message}", score=0.0, done=True)
+        return Turn(
+            text=f"The reward service could not score this attempt: {exc.message}", score=0.0, done=True
+        )

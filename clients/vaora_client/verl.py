@@ -61,7 +61,9 @@ def _coalescer(url: str, timeout_s: float | None, max_batch_size: int, linger_s:
     return per_loop[key]
 
 
-def task_of(data_source: str, extra_info: Mapping[str, Any] | None, ground_truth: Any = None) -> tuple[str, str]:
+def task_of(
+    data_source: str, extra_info: Mapping[str, Any] | None, ground_truth: Any = None
+) -> tuple[str, str]:
     """(env, task id) of a verl row: `extra_info["task_id"]` (else `ground_truth`), and `extra_info["env"]`,
     else `data_source` minus `vaora/`, else `phyre`.
 

@@ -30,7 +30,14 @@ from ._failures import ItemErrorLog
 from .client import AsyncClient
 from .verl import task_of
 
-__all__ = ["AGENT_NAME", "EPISODE_KEY", "EPISODE_KEYS", "ITEM_ERRORS", "MAX_ATTEMPTS", "VaoraFeedbackAgentLoop"]
+__all__ = [
+    "AGENT_NAME",
+    "EPISODE_KEY",
+    "EPISODE_KEYS",
+    "ITEM_ERRORS",
+    "MAX_ATTEMPTS",
+    "VaoraFeedbackAgentLoop",
+]
 
 AGENT_NAME = "vaora_feedback"  # the name the example agent-loop YAML registers
 # verl hands each trajectory's `tools_kwargs` dict to its AgentData; the episode rides in it under this
@@ -91,7 +98,9 @@ class VaoraFeedbackAgentLoop(ToolAgentLoop):
     async def run(self, sampling_params: dict[str, Any], **kwargs: Any) -> AgentLoopOutput:
         """verl's loop over one dataset row (`extra_info.task_id`, `data_source`); the episode is scored."""
         reward_model = kwargs.get("reward_model") or {}
-        env, task_id = task_of(kwargs.get("data_source", ""), kwargs.get("extra_info"), reward_model.get("ground_truth"))
+        env, task_id = task_of(
+            kwargs.get("data_source", ""), kwargs.get("extra_info"), reward_model.get("ground_truth")
+        )
         episode = FeedbackEpisode(_client(self.url, self.timeout_s), env, task_id, self.settings, ITEM_ERRORS)
         tools_kwargs = {**(kwargs.get("tools_kwargs") or {}), EPISODE_KEY: episode}
         output = await super().run(sampling_params, **{**kwargs, "tools_kwargs": tools_kwargs})
@@ -147,4 +156,3 @@ class VaoraFeedbackAgentLoop(ToolAgentLoop):
             agent_data.response_logprobs = response_logprobs or []
         agent_data.user_turns += 1
         return AgentState.GENERATING
-
