@@ -24,7 +24,7 @@ EXAMPLE = ROOT / "clients" / "examples" / "verl_multiturn"
 TRACE = (ROOT / "tests" / "data" / "paper_traces" / "phyre.txt").read_text()  # solves 00006:166, grounded
 TASK = "00006:166"
 MISS = "<action>[200, 200, 5]</action>"  # a valid placement that does not solve 00006:166
-GARBAGE = "I am not sure what to do here."  # no <action> at all
+GARBAGE = '<tool_call>{"name": "push", "arguments": {}}</tool_call> not sure'  # a tool call, no <action>
 # Chat template of the tiny model: role markers around each message (verl renders messages with it).
 TEMPLATE = (
     "{% for m in messages %}<|{{ m['role'] }}|>{{ m['content'] }}<|end|>{% endfor %}"
@@ -153,7 +153,8 @@ def test_two_turn_episode_through_verls_agent_loop(server, tmp_path: Path) -> No
     assert output.non_tensor_batch["gated"][0] == pytest.approx(both["episode"]["gated"])  # GDPO's keys
     assert output.non_tensor_batch["grounding"][0] == pytest.approx(both["episode"]["grounding"])
 
-    # The garbage episode ran both turns: each answer is an attempt with zero score and a reason.
+    # The garbage episode ran both turns (its tool call was not run): each answer is an attempt with
+    # zero score and a reason.
     assert list(attempts[1]) == [GARBAGE, ""]
     assert all("could not be used" in text for text in feedback[1])
     assert output.batch["rm_scores"][1].sum().item() == 0.0 and output.non_tensor_batch["error"][1] == ""
