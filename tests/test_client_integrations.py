@@ -123,6 +123,8 @@ def test_readme_verl_yaml_drives_verls_reward_loop(server, tmp_path: Path) -> No
         outputs = worker.loop.run_until_complete(worker.compute_score_batch(data))
         assert [o["reward_score"] for o in outputs] == pytest.approx([r["score"] for r in _server_scores(server.url)[:2]])
     assert plain.data.train_files.endswith("cross1-train.parquet") and plain.data.val_files.endswith("cross1-test.parquet")
+    # verl 0.9.1's V1 trainer computes advantages from rm_scores only; GDPO's keys need the legacy one
+    assert gdpo.trainer.use_v1 is False
 
 
 def test_readme_trl_block_builds_grpo_trainers(server, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
