@@ -1,7 +1,8 @@
-"""The success-probability expert r_DQN: action cache, model, training, evaluation, shipped weights, MC expert."""
+"""The success-probability expert r_DQN: cache, model, training, evaluation, weights, MC, hybrid."""
 
 from __future__ import annotations
 
+from expert.hybrid import HYBRID_K, HYBRID_PRIOR, HybridExpert
 from expert.mc import MC_K, MC_SIGMA, MonteCarloExpert, mc_p_success
 from expert.scorer import ACTION_SPACES, ENVS, SPLITS, Expert, load, load_path, normalized_actions
 
@@ -12,6 +13,9 @@ __all__ = [
     "MC_SIGMA",
     "SPLITS",
     "Expert",
+    "HYBRID_K",
+    "HYBRID_PRIOR",
+    "HybridExpert",
     "MonteCarloExpert",
     "load",
     "load_path",

@@ -32,17 +32,23 @@ def jittered(
     return np.clip(base + rng.normal(0.0, sigma, size=(k, 3)), 0.0, 1.0)
 
 
+def solved_copies(
+    task_id: str, action: Sequence[float], k: int = MC_K, seed: int = MC_SEED, sigma: float = MC_SIGMA
+) -> int:
+    """How many of the `k` jittered copies of `action` solve `task_id` (0 for an INVALID action)."""
+    scene = load_scene(task_id)
+    if k <= 0 or not valid_mask(scene, np.asarray(action, dtype=np.float64).reshape(1, 3))[0]:
+        return 0
+    copies = jittered(action, k, seed, sigma)
+    ok = valid_mask(scene, copies)
+    return int(np.sum(statuses_of(task_id, copies[ok]) == SOLVED)) if ok.any() else 0
+
+
 def mc_p_success(
     task_id: str, action: Sequence[float], k: int = MC_K, seed: int = MC_SEED, sigma: float = MC_SIGMA
 ) -> float:
     """Fraction of `k` jittered copies of `action` that solve `task_id` (0.0 for an INVALID action)."""
-    scene = load_scene(task_id)
-    if k <= 0 or not valid_mask(scene, np.asarray(action, dtype=np.float64).reshape(1, 3))[0]:
-        return 0.0
-    copies = jittered(action, k, seed, sigma)
-    ok = valid_mask(scene, copies)
-    solved = int(np.sum(statuses_of(task_id, copies[ok]) == SOLVED)) if ok.any() else 0
-    return solved / k
+    return solved_copies(task_id, action, k, seed, sigma) / k if k > 0 else 0.0
 
 
 class MonteCarloExpert:
