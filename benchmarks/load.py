@@ -220,7 +220,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--url", help="an already running server (else one is started)")
     parser.add_argument("--workers", type=int, default=os.cpu_count() or 1)
-    parser.add_argument("--expert", default="sim", choices=("dqn", "mc", "sim", "none"))
+    parser.add_argument("--expert", default="sim", choices=("dqn", "mc", "hybrid", "sim", "none"))
     parser.add_argument("--repeats", type=int, default=5)
     parser.add_argument("--seconds", type=float, default=10.0, help="per concurrency level")
     parser.add_argument(

@@ -28,7 +28,9 @@ from service.schemas import (
 from service.strict import batch_items, field_path, validate
 from service.work.jobs import (
     EXPERT_ENVS,
+    HYBRID,
     LEARNED,
+    MODEL_EXPERTS,
     MONTE_CARLO,
     OUTCOME,
     DqnJob,
@@ -38,8 +40,8 @@ from service.work.jobs import (
     SimulateJob,
 )
 
-# The MC expert runs K rollouts per action (~3 ms each): 4096 rollouts ~ 12 s of one core, inside the
-# default 30 s item deadline.
+# The MC and hybrid experts run K rollouts per action (~3 ms each): 4096 rollouts ~ 12 s of one core,
+# inside the default 30 s item deadline.
 MAX_MC_ROLLOUTS = 4096
 DQN_ACTION_SPACE = "normalized"  # PHYRE's first action space (sim.phyre), the expert's own
 
@@ -60,6 +62,8 @@ class Limits:
     reward: str
     mc_k: int
     mc_sigma: float
+    hybrid_k: int
+    hybrid_prior: float
     max_mc_rollouts: int = MAX_MC_ROLLOUTS
     max_action_values: int = MAX_ACTION_VALUES
     max_outcome_objects: int = MAX_OUTCOME_OBJECTS
@@ -207,19 +211,19 @@ def _expert_choice(
 ) -> ExpertChoice | ItemError:
     """Who gives p: the named expert, else the caller's outcome, else the server's default.
 
-    The learned and MC experts cover `EXPERT_ENVS`; an item of another env that names no expert is
-    gated by the simulator (`sim`), one that names them is refused.
+    The learned, MC and hybrid experts cover `EXPERT_ENVS`; an item of another env that names no expert
+    is gated by the simulator (`sim`), one that names them is refused.
     """
     if item.expert is None and item.outcome is not None:
         return ExpertChoice(OUTCOME)
     name = item.expert or limits.expert
-    if name in (LEARNED, MONTE_CARLO) and env not in EXPERT_ENVS:
+    if name in MODEL_EXPERTS and env not in EXPERT_ENVS:
         if item.expert is None:
             return ExpertChoice("sim")
         where = field_path(prefix, "expert")
         return item_error("expert_unsupported", where, f"{where}: expert {name!r} covers "
                           f"{', '.join(EXPERT_ENVS)} only, not env {env[:64]!r}; use expert 'sim' or 'none'")
-    if name in (LEARNED, MONTE_CARLO) and task_id is None:
+    if name in MODEL_EXPERTS and task_id is None:
         where = field_path(prefix, "outcome", "task_id")
         return item_error("bad_outcome", where, f"{where}: needed to ask expert {name!r}")
     return choice_of(name, item.expert_split, limits)
@@ -231,7 +235,19 @@ def choice_of(name: str, split: str | None, limits: Limits) -> ExpertChoice:
         return ExpertChoice(LEARNED, split=(split or limits.expert_split).partition("-")[0])
     if name == MONTE_CARLO:
         return ExpertChoice(MONTE_CARLO, k=limits.mc_k, sigma=limits.mc_sigma)
+    if name == HYBRID:
+        return ExpertChoice(HYBRID, split=(split or limits.expert_split).partition("-")[0], k=limits.hybrid_k,
+                            sigma=limits.mc_sigma, prior=limits.hybrid_prior)
     return ExpertChoice(name)
+
+
+def rollouts_per_action(name: str, limits: Limits) -> tuple[int, str]:
+    """Rollouts an expert runs per scored action, and the setting that says so (0, "" for none)."""
+    if name == MONTE_CARLO:
+        return limits.mc_k, "VAORA_MC_K"
+    if name == HYBRID:
+        return limits.hybrid_k, "VAORA_HYBRID_K"
+    return 0, ""
 
 
 # ---------------------------------------------------------------------- /dqn
@@ -251,10 +267,11 @@ def read_dqn(body: Any, limits: Limits) -> Decoded | ItemError:
     if n > limits.max_dqn_actions:
         return item_error("limit_exceeded", "actions",
                           f"actions: {n} given, limit {limits.max_dqn_actions} (VAORA_MAX_DQN_ACTIONS)")
-    if item.expert == MONTE_CARLO and n * limits.mc_k > limits.max_mc_rollouts:
+    k, setting = rollouts_per_action(item.expert, limits)
+    if k and n * k > limits.max_mc_rollouts:
         return item_error("limit_exceeded", "actions", f"actions: {n} given, limit "
-                          f"{limits.max_mc_rollouts // limits.mc_k} with expert 'mc' ({limits.mc_k} rollouts "
-                          f"each, VAORA_MC_K)")
+                          f"{limits.max_mc_rollouts // k} with expert {item.expert!r} ({k} rollouts "
+                          f"each, {setting})")
     job = DqnJob(item.env, item.task_id, np.asarray(item.actions, dtype=np.float64),
                  item.action_space or DQN_ACTION_SPACE, choice_of(item.expert, item.expert_split, limits),
                  item.top_k)

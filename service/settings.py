@@ -13,8 +13,8 @@ from pydantic_settings import BaseSettings, SettingsConfigDict
 
 from service.vaora.presets import DEFAULT_PRESET, REWARD_PRESETS
 
-ExpertName = Literal["dqn", "mc", "sim", "none"]
-EXPERTS: tuple[str, ...] = ("dqn", "mc", "sim", "none")
+ExpertName = Literal["dqn", "mc", "hybrid", "sim", "none"]
+EXPERTS: tuple[str, ...] = ("dqn", "mc", "hybrid", "sim", "none")
 ExpertSplitName = Literal["full", "cross1", "cross2", "cross3"]  # the shipped checkpoints (expert.SPLITS)
 RewardName = Literal[REWARD_PRESETS]  # type: ignore[valid-type]
 LOOPBACK_HOSTS = ("127.0.0.1", "localhost", "::1")
@@ -72,7 +72,9 @@ class Settings(BaseSettings):
         expert_split: the training split of the shipped expert to load (the default of `expert_split`).
         reward: the reward preset of items that name none (`service.vaora.REWARD_PRESETS`).
         mc_k: rollouts per action of the Monte-Carlo expert.
-        mc_sigma: jitter std of the Monte-Carlo expert, in normalised action units.
+        mc_sigma: jitter std of the Monte-Carlo expert, in normalised action units (also the hybrid's).
+        hybrid_k: rollouts per action of the hybrid expert (the learned p refined by jittered rollouts).
+        hybrid_prior: weight of the learned p in the hybrid expert, in rollouts (0: the MC expert).
         api_key: bearer token(s) required on every route but health (comma-separated; empty: no auth).
         allowed_hosts: Host headers served (comma-separated; `*`: any; `auto`: loopback names when
             bound to loopback, else any).
@@ -108,6 +110,8 @@ class Settings(BaseSettings):
     reward: RewardName = DEFAULT_PRESET
     mc_k: int = Field(16, ge=1, le=256)
     mc_sigma: float = Field(0.02, gt=0, le=0.5)
+    hybrid_k: int = Field(4, ge=1, le=256)
+    hybrid_prior: float = Field(2.0, ge=0, le=256, allow_inf_nan=False)
     api_key: str = Field("", repr=False)
     allowed_hosts: str = "auto"
     header_timeout_s: float = Field(10.0, gt=0)

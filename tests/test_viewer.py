@@ -204,7 +204,7 @@ def test_load_click_drag_run_shows_what_the_api_says(page: Any, server: Any, htt
     # p from each expert equals /dqn's.
     wait(
         page,
-        lambda d: len(find_all(a, ".experts tbody tr")) == len(config["expert_splits"]) + 2,
+        lambda d: len(find_all(a, ".experts tbody tr")) == len(config["expert_splits"]) + 3,
         "the experts",
     )
     shown = {
@@ -217,6 +217,11 @@ def test_load_click_drag_run_shows_what_the_api_says(page: Any, server: Any, htt
             json={"task_id": TASK, "actions": [placed], "action_space": "pixel", "expert_split": split},
         ).json()["p_success"][0]
         assert shown[f"dqn {split}"] == p
+    for name in ("mc", "hybrid"):
+        p = http.post(
+            "/dqn", json={"task_id": TASK, "actions": [placed], "action_space": "pixel", "expert": name}
+        ).json()["p_success"][0]
+        assert shown[name] == p
     assert shown["sim (simulator's result)"] == (1 if outcome["status"] == "SOLVED" else 0)
 
 

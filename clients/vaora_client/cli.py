@@ -31,7 +31,7 @@ def _parser() -> argparse.ArgumentParser:
     score.add_argument("--output", required=True, type=Path)
     score.add_argument("--concurrency", type=int, default=8, help="batch requests in flight (default 8)")
     score.add_argument("--batch-size", type=int, default=64, help="lines per request (default 64)")
-    score.add_argument("--expert", choices=["dqn", "mc", "sim", "none"], help="expert for lines without one")
+    score.add_argument("--expert", choices=["dqn", "mc", "hybrid", "sim", "none"], help="expert for lines without one")
     score.add_argument("--reward", choices=REWARD_PRESETS, help="reward preset for lines without one")
     score.add_argument(
         "--max-attempts",
@@ -61,7 +61,7 @@ def _parser() -> argparse.ArgumentParser:
     passk.add_argument(
         "--url", help="score lines that carry a completion but no success through this service"
     )
-    passk.add_argument("--expert", choices=["dqn", "mc", "sim", "none"], help="expert when scoring lines")
+    passk.add_argument("--expert", choices=["dqn", "mc", "hybrid", "sim", "none"], help="expert when scoring lines")
     passk.add_argument("--reward", choices=REWARD_PRESETS, help="reward preset when scoring lines")
     passk.add_argument("--json", action="store_true", help="print JSON instead of a table")
     return parser

@@ -38,13 +38,14 @@ def run(args: argparse.Namespace) -> int:
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     """Add `vaora reward`."""
+    from service.settings import EXPERTS
     from service.vaora.presets import REWARD_PRESETS
 
     parser = subparsers.add_parser(
         "reward",
         help="score a JSONL file of completions (no server)",
         description='Input lines: /reward items, {"env": "phyre", "task_id": "00000:000", "completion": '
-        '"...", "expert"?: "dqn"|"mc"|"sim"|"none", "expert_split"?, "reward"?: preset, "config"?: {...}} '
+        '"...", "expert"?: "dqn"|"mc"|"hybrid"|"sim"|"none", "expert_split"?, "reward"?: preset, "config"?: {...}} '
         'or {"outcome": {...}, "completion": "..."}, plus an optional "id" echoed back. Output lines: '
         'the input without the completion, plus "reward" (the /reward breakdown) or "error". '
         "A bad line gets an error; the run goes on.",
@@ -54,7 +55,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--workers", type=int, default=0, help="worker processes (default: one per core)")
     parser.add_argument(
         "--expert",
-        choices=("dqn", "mc", "sim", "none"),
+        choices=EXPERTS,
         default=None,
         help="expert for lines that name none (default VAORA_EXPERT, dqn)",
     )

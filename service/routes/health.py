@@ -9,7 +9,7 @@ from service.metrics import CONTENT_TYPE
 from service.schemas import HealthOut, LimitsOut, ReadyOut, WorkerOut
 
 router = APIRouter(tags=["health"])
-NEEDS_DQN = ("dqn",)  # default experts that need the learned model loaded
+NEEDS_DQN = ("dqn", "hybrid")  # default experts that need the learned model loaded
 
 
 @router.get("/healthz", response_model=HealthOut, summary="Alive")

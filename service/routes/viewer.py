@@ -22,7 +22,7 @@ ASSETS = {  # the whole page; nothing else under service/viewer/ is served
     "viewer.js": "text/javascript; charset=utf-8",
     "viewer.css": "text/css; charset=utf-8",
 }
-EXPERTS = ("dqn", "mc")  # the experts `/dqn` answers for (schemas.DqnIn.expert)
+EXPERTS = ("dqn", "mc", "hybrid")  # the experts `/dqn` answers for (schemas.DqnIn.expert)
 
 
 @cache

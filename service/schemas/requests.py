@@ -32,7 +32,7 @@ Index = Annotated[int, Field(ge=0, le=MAX_INDEX)]
 Name = Annotated[str, Field(min_length=1, max_length=64)]
 TaskId = Annotated[str, Field(min_length=1, max_length=128)]
 Label = Annotated[str, Field(max_length=64)]
-Expert = Literal["dqn", "mc", "sim", "none"]
+Expert = Literal["dqn", "mc", "hybrid", "sim", "none"]
 # Which shipped learned expert gates the reward: trained on all 25 templates, or on the 20 training
 # templates of one of the paper's three cross-task splits. A side of a paper split (`cross1-train`,
 # `cross1-test`) names that split's expert: the one whose training never saw `cross1-test`.
@@ -246,7 +246,7 @@ class DqnIn(_In):
     actions: Annotated[list[Annotated[list[Finite], Field(min_length=3, max_length=3)]], Field(min_length=1)]
     action_space: Name | None = None
     top_k: Annotated[int, Field(ge=1, le=MAX_TOP_K)] | None = None
-    expert: Literal["dqn", "mc"] = "dqn"
+    expert: Literal["dqn", "mc", "hybrid"] = "dqn"
     expert_split: ExpertSplit | None = None
 
 

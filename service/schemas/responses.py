@@ -98,7 +98,7 @@ class RewardOut(BaseModel):
     status: str | None
     invalid_reason: str | None
     expert: str
-    expert_split: str | None = None  # which shipped learned expert, when expert is "dqn"
+    expert_split: str | None = None  # which shipped learned expert, when expert is "dqn" or "hybrid"
 
 
 class RewardBatchOut(BaseModel):
@@ -122,7 +122,7 @@ class DqnOut(BaseModel):
     task_id: str
     action_space: str
     expert: str
-    expert_split: str | None = None  # which shipped learned expert, when expert is "dqn"
+    expert_split: str | None = None  # which shipped learned expert, when expert is "dqn" or "hybrid"
     p_success: list[float]
     top_k: list[RankedActionOut] | None = None
 
@@ -225,3 +225,5 @@ class LimitsOut(BaseModel):
     reward: str
     mc_k: int
     mc_sigma: float
+    hybrid_k: int
+    hybrid_prior: float

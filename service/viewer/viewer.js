@@ -486,6 +486,7 @@ class Pane {
       for (const split of config.expert_splits)
         asks.push([`dqn ${split}`, { expert: "dqn", expert_split: split }]);
       asks.push(["mc", { expert: "mc" }]);
+      asks.push(["hybrid", { expert: "hybrid" }]);
     }
     const answers = await Promise.all(
       asks.map(([, extra]) =>

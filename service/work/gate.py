@@ -1,7 +1,8 @@
 """The expert gate in a worker: which model answers p for an `ExpertChoice`, loaded once, p cached.
 
 Every expert has one interface, `p_success(task_id, actions, action_space, block)` (`expert.Expert`,
-`expert.MonteCarloExpert`): the action space, validity and PHYRE's action mapping are the expert's.
+`expert.MonteCarloExpert`, `expert.HybridExpert`): the action space, validity and PHYRE's action mapping
+are the expert's.
 """
 
 from __future__ import annotations
@@ -11,7 +12,7 @@ from typing import Any
 
 import numpy as np
 
-from service.work.jobs import LEARNED, ExpertChoice
+from service.work.jobs import HYBRID, LEARNED, MONTE_CARLO, ExpertChoice
 
 # The learned expert scores actions in blocks of exactly this many (padded), so a p never depends on
 # batching; 64 keeps a one-item block cheap (~1 ms) while a 512-action call is 8 forward passes.
@@ -67,13 +68,25 @@ class Gate:
         return out
 
     def _model(self, choice: ExpertChoice) -> Any:
-        if choice.name != LEARNED:
+        if choice.name == LEARNED:
+            return self._learned_model(choice.split or self.default_split)
+        if choice.name == HYBRID:
             try:
-                from expert import MonteCarloExpert
-            except ImportError as exc:
-                raise ExpertUnavailableError(f"expert 'mc' is not available ({exc})") from None
-            return MonteCarloExpert(k=choice.k, sigma=choice.sigma)
-        split = choice.split or self.default_split
+                learned = self._learned_model(choice.split or self.default_split)
+                from expert import HybridExpert
+            except (ExpertUnavailableError, ImportError) as exc:
+                raise ExpertUnavailableError(f"expert 'hybrid' is not available: {exc}") from None
+            return HybridExpert(learned, k=choice.k, sigma=choice.sigma, prior=choice.prior)
+        if choice.name != MONTE_CARLO:
+            raise ExpertUnavailableError(f"expert {choice.name!r} has no model")
+        try:
+            from expert import MonteCarloExpert
+        except ImportError as exc:
+            raise ExpertUnavailableError(f"expert 'mc' is not available ({exc})") from None
+        return MonteCarloExpert(k=choice.k, sigma=choice.sigma)
+
+    def _learned_model(self, split: str) -> Any:
+        """The shipped learned expert of a split, loaded once; a failure is remembered and raised."""
         if split in self._errors:
             raise ExpertUnavailableError(self._errors[split])
         if split not in self._learned:

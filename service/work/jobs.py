@@ -11,6 +11,8 @@ import numpy as np
 EXPERT_ENVS = ("phyre",)
 LEARNED = "dqn"
 MONTE_CARLO = "mc"
+HYBRID = "hybrid"  # the learned p as a prior, refined by K jittered rollouts (expert.HybridExpert)
+MODEL_EXPERTS = (LEARNED, MONTE_CARLO, HYBRID)  # experts with a model of the task (PHYRE only)
 OUTCOME = "outcome"  # p comes with the caller's outcome
 
 
@@ -43,22 +45,24 @@ class ExpertChoice:
     """Which expert gives p, decided once at the edge.
 
     Attributes:
-        name: `dqn` (learned), `mc` (Monte-Carlo), `sim` (1 if solved), `none` (1), `outcome` (the
-            caller's `p_success`).
-        split: the learned expert's split (`full`, `cross1`...), for `dqn` only.
-        k: rollouts per action, for `mc` only.
-        sigma: jitter std in normalised units, for `mc` only.
+        name: `dqn` (learned), `mc` (Monte-Carlo), `hybrid` (learned prior + rollouts), `sim` (1 if
+            solved), `none` (1), `outcome` (the caller's `p_success`).
+        split: the learned expert's split (`full`, `cross1`...), for `dqn` and `hybrid`.
+        k: rollouts per action, for `mc` and `hybrid`.
+        sigma: jitter std in normalised units, for `mc` and `hybrid`.
+        prior: weight of the learned p in rollouts, for `hybrid` only.
     """
 
     name: str
     split: str | None = None
     k: int = 0
     sigma: float = 0.0
+    prior: float = 0.0
 
     @property
     def asks_expert(self) -> bool:
-        """True when p comes from a model of the task (learned or Monte-Carlo), not from the outcome."""
-        return self.name in (LEARNED, MONTE_CARLO)
+        """True when p comes from a model of the task (learned, Monte-Carlo, hybrid), not from the outcome."""
+        return self.name in MODEL_EXPERTS
 
 
 @dataclass(frozen=True, slots=True)
