@@ -4,7 +4,8 @@ Usage: python benchmarks/expert_speed.py [--split full] [--repeats 5]
 
 Fixed seed and tasks (the first task of each template). Each repeat clears the expert's scene cache,
 so a repeat pays one scene encoding plus 10,000 actions (validity check, head). The reference is
-the MC expert (`expert.mc_p_success`, K=16) on 20 of the same actions, to show the cost gap.
+the MC expert (`expert.mc_p_success`, K=16) on 20 of the same actions, to show the cost gap, and the
+hybrid expert (`expert.HybridExpert`, K=4, one action per call as a reward item asks) on those 20.
 Prints one JSON line with min and median per task (CPU seconds, time.process_time).
 """
 
@@ -24,7 +25,7 @@ import torch
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from expert import MC_K, load_path, mc_p_success  # noqa: E402
+from expert import HYBRID_K, MC_K, HybridExpert, load_path, mc_p_success  # noqa: E402
 from expert.scorer import weights_path  # noqa: E402
 from sim.phyre.tasks import TEMPLATES, all_task_ids  # noqa: E402
 
@@ -54,11 +55,16 @@ def main() -> None:
     for i in range(MC_ACTIONS):
         mc_p_success(tasks[i % len(tasks)], actions[i], k=MC_K)
     mc = (time.process_time() - start) / MC_ACTIONS
+    hybrid_expert, start = HybridExpert(expert, k=HYBRID_K), time.process_time()
+    for i in range(MC_ACTIONS):
+        hybrid_expert.p_success(tasks[i % len(tasks)], actions[i:i + 1], block=64)
+    hybrid = (time.process_time() - start) / MC_ACTIONS
     commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True).stdout.strip()
     print(json.dumps({
         "benchmark": "expert_speed", "split": args.split, "actions": N_ACTIONS,
         "seconds_per_task_min": round(min(times), 4), "seconds_per_task_median": round(statistics.median(times), 4),
         "mc_seconds_per_action": round(mc, 4), "mc_k": MC_K,
+        "hybrid_seconds_per_action": round(hybrid, 4), "hybrid_k": HYBRID_K,
         "machine": platform.machine(), "python": platform.python_version(), "torch": torch.__version__,
         "numpy": np.__version__, "commit": commit,
     }))

@@ -64,7 +64,7 @@ class HybridExpert:
             sim.errors.UnknownTaskError: an unknown task id.
         """
         normalized = normalized_actions(actions, action_space)
-        learned = np.asarray(self.learned.p_success(task_id, normalized, "normalized", block=block))
+        learned = np.asarray(self.learned.p_success(task_id, actions, action_space, block=block))
         valid = valid_mask(load_scene(task_id), np.nan_to_num(normalized, nan=-1.0))
         solved = np.zeros(len(normalized), dtype=np.float64)
         for i in np.flatnonzero(valid):

@@ -114,3 +114,37 @@ def test_the_hybrid_choice_carries_its_settings() -> None:
 def test_bad_hybrid_settings_are_refused(setting: dict) -> None:
     with pytest.raises(ValidationError, match=next(iter(setting))):
         Settings(**setting)
+
+
+def test_a_chunks_hybrid_items_share_one_learned_pass(monkeypatch: pytest.MonkeyPatch) -> None:
+    import expert
+    from service.work import run_job
+    from service.work.handlers import _state, prepare_chunk
+
+    split = shipped_split()
+    limits = Limits.of(Settings(expert_split=split))
+    pixels = [[128, 30, 10], [60, 200, 20], [100, 40, 8]]
+    items = [{"task_id": TASK, "completion": f"<action>{a}</action>", "expert": "hybrid"} for a in pixels]
+    jobs = list(decode("reward", json.dumps({"items": items}).encode(), limits).entries)
+    gate = _state().gate
+    model = gate._learned_model(split)
+    calls: list[int] = []
+    original = model.p_success
+
+    def counted(*args: object, **kwargs: object) -> np.ndarray:
+        calls.append(1)
+        return original(*args, **kwargs)
+
+    monkeypatch.setattr(model, "p_success", counted)
+    gate._p_cache.clear()
+    prepare_chunk(jobs)
+    answers = [run_job(job).value for job in jobs]
+    assert len(calls) == 1  # one learned pass for the chunk; the rollouts ran per item
+    direct = expert.HybridExpert(expert.load(split), k=K, prior=PRIOR)
+    for answer, action in zip(answers, pixels, strict=True):
+        assert answer["expert"] == "hybrid"
+        if answer["status"] == "INVALID":
+            assert answer["p_success"] == 0.0
+        else:
+            want = direct.p_success(TASK, np.asarray([action], dtype=np.float64), "pixel", block=64)[0]
+            assert answer["p_success"] == want

@@ -52,7 +52,7 @@ class Gate:
             ExpertUnavailableError: the expert cannot be loaded here.
             sim.errors.SimError: unknown task, unknown action space.
         """
-        model = self._model(choice)
+        model = self._model(choice, cache)
         actions = np.asarray(actions, dtype=np.float64).reshape(-1, 3)
         if not cache or choice.name != LEARNED:
             return np.asarray(model.p_success(task_id, actions, action_space, block=EXPERT_BLOCK))
@@ -67,16 +67,18 @@ class Gate:
             self._p_cache.popitem(last=False)
         return out
 
-    def _model(self, choice: ExpertChoice) -> Any:
+    def _model(self, choice: ExpertChoice, cache: bool = False) -> Any:
         if choice.name == LEARNED:
             return self._learned_model(choice.split or self.default_split)
         if choice.name == HYBRID:
+            learned = ExpertChoice(LEARNED, choice.split or self.default_split)
             try:
-                learned = self._learned_model(choice.split or self.default_split)
+                self._learned_model(learned.split or "")
                 from expert import HybridExpert
             except (ExpertUnavailableError, ImportError) as exc:
                 raise ExpertUnavailableError(f"expert 'hybrid' is not available: {exc}") from None
-            return HybridExpert(learned, k=choice.k, sigma=choice.sigma, prior=choice.prior)
+            learned_p = _GateLearned(self, learned, cache)  # its learned p through this gate's p cache
+            return HybridExpert(learned_p, k=choice.k, sigma=choice.sigma, prior=choice.prior)
         if choice.name != MONTE_CARLO:
             raise ExpertUnavailableError(f"expert {choice.name!r} has no model")
         try:
@@ -104,3 +106,21 @@ class Gate:
                 )
                 raise ExpertUnavailableError(self._errors[split]) from None
         return self._learned[split]
+
+
+class _GateLearned:
+    """A split's learned expert as the gate serves it (from its p cache when asked): the hybrid's prior.
+
+    A chunk's reward items then share one learned pass per (split, task) (`prepare_chunk`), and the
+    hybrid's learned p is bitwise the `dqn` expert's.
+    """
+
+    def __init__(self, gate: Gate, choice: ExpertChoice, cache: bool) -> None:
+        self.gate, self.choice, self.cache = gate, choice, cache
+        self.split = choice.split
+
+    def p_success(
+        self, task_id: str, actions: np.ndarray, action_space: str = "normalized", block: int | None = None
+    ) -> np.ndarray:
+        """The learned p (the gate scores in blocks of `EXPERT_BLOCK` whatever `block` says)."""
+        return self.gate.p_success(self.choice, task_id, actions, action_space, cache=self.cache)

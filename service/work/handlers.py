@@ -17,10 +17,12 @@ import numpy as np
 from service.errors import ItemError, from_sim_error, item_error
 from service.work.gate import ExpertUnavailableError, Gate
 from service.work.jobs import (
+    HYBRID,
     LEARNED,
     OUTCOME,
     DqnJob,
     Done,
+    ExpertChoice,
     RenderJob,
     RewardJob,
     SimulateJob,
@@ -80,7 +82,11 @@ def run_job(job: Any) -> Done | ItemError:
 
 
 def prepare_chunk(jobs: list[Any]) -> None:
-    """Parse each reward item of a chunk once, and ask the learned expert once per (split, task)."""
+    """Parse each reward item of a chunk once, and ask the learned expert once per (split, task).
+
+    Items gated by the hybrid expert share that pass: their prior is the learned p (its rollouts are
+    per action and run with the item).
+    """
     from service.vaora import parse
 
     state = _state()
@@ -91,8 +97,9 @@ def prepare_chunk(jobs: list[Any]) -> None:
             continue
         reasoning = parse(job.completion, job.config)
         state.parsed[id(job)] = reasoning
-        if job.expert.name == LEARNED and job.outcome is None and reasoning.action_error is None:
-            groups.setdefault((job.expert, job.task_id), []).append(reasoning.action)
+        if job.expert.name in (LEARNED, HYBRID) and job.outcome is None and reasoning.action_error is None:
+            learned = ExpertChoice(LEARNED, job.expert.split)  # the hybrid's prior is the learned p
+            groups.setdefault((learned, job.task_id), []).append(reasoning.action)
     for (choice, task_id), actions in groups.items():
         try:
             state.gate.p_success(choice, task_id, np.asarray(actions), "pixel", cache=True)
