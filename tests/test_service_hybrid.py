@@ -62,6 +62,10 @@ def test_reward_gated_by_the_hybrid(http: httpx.Client) -> None:
     p = http.post("/dqn", json={"task_id": TASK, "actions": [[128, 30, 10]], "action_space": "pixel",
                                 "expert": "hybrid"}).json()["p_success"][0]
     assert answer["p_success"] == p
+    episode = {"task_id": TASK, "expert": "hybrid", "frames": False, "attempts": [{"completion": item["completion"]}]}
+    fed = http.post("/feedback", json=episode)
+    assert fed.status_code == 200, fed.text
+    assert fed.json()["reward"] == answer  # one attempt: /reward's answer, gated by the hybrid
 
 
 @pytest.mark.parametrize(("route", "body", "field"), [

@@ -76,7 +76,7 @@ class RewardItem:
         env: Environment name.
         task_id: Task id.
         completion: The model's full text.
-        expert: `dqn`, `mc`, `sim` or `none`; the service's default when None.
+        expert: `dqn`, `mc`, `hybrid`, `sim` or `none`; the service's default when None.
         config: Reward configuration overrides; the service's defaults when None.
         expert_split: Which shipped learned expert (`full`, `cross1`, `cross2`, `cross3`); the
             service's default when None.

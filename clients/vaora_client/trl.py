@@ -47,7 +47,7 @@ class ServiceSettings:
 
     Args:
         url: Service URL; `$VAORA_URL` (read in the process that scores), then http://127.0.0.1:8000.
-        expert: `dqn`, `mc`, `sim` or `none`; the service default when None.
+        expert: `dqn`, `mc`, `hybrid`, `sim` or `none`; the service default when None.
         expert_split: Shipped learned expert (`full`, `cross1`-`cross3`); the service default when None.
         reward: Reward preset (`vaora`, `vaora-rg-rp`, `vaora-rg-rc`, `vaora-rg`, `eg`, `binary`); the
             service default when None.

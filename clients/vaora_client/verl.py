@@ -111,7 +111,7 @@ async def compute_score(
         ground_truth: `reward_model.ground_truth` (the task id, as `vaora-client dataset` writes it).
         extra_info: verl's extra_info column (`task_id`, `env`, ...).
         url: Service URL; `$VAORA_URL`, then http://127.0.0.1:8000.
-        expert: `dqn`, `mc`, `sim` or `none`; the service default when None.
+        expert: `dqn`, `mc`, `hybrid`, `sim` or `none`; the service default when None.
         expert_split: Shipped learned expert (`full`, `cross1`-`cross3`: the split you train on).
         reward: Reward preset (`vaora`, `vaora-rg-rp`, `vaora-rg-rc`, `vaora-rg`, `eg`, `binary`); the
             service's default when None.
