@@ -1,4 +1,4 @@
-"""The hybrid expert: (prior * learned p + solving jittered copies) / (prior + K), INVALID 0, deterministic."""
+"""The hybrid expert: (prior * learned p + solving copies) / (prior + K); INVALID 0; deterministic."""
 
 from __future__ import annotations
 
@@ -48,7 +48,8 @@ def test_p_is_the_beta_posterior_mean_of_the_learned_p_and_the_mc_copies(learned
         solved = np.asarray([_solving_copies(task["task_id"], a, K) for a in actions])
         counts += solved.tolist()
         expected = (PRIOR * p_learned + solved) / (PRIOR + K)
-        assert np.allclose(hybrid.p_success(task["task_id"], actions, block=BLOCK), expected, rtol=0, atol=1e-12)
+        got = hybrid.p_success(task["task_id"], actions, block=BLOCK)
+        assert np.allclose(got, expected, rtol=0, atol=1e-12)
     assert 0 < sum(counts) and len(set(counts)) > 1  # the rollouts moved p, and not all alike
 
 
@@ -88,7 +89,9 @@ def test_pixel_actions_score_as_their_normalised_actions(learned: expert.Expert)
     assert np.array_equal(by_pixel, hybrid.p_success(task_id, pixel_to_normalized(pixel), block=BLOCK))
 
 
-@pytest.mark.parametrize(("k", "prior"), [(-1, 2.0), (4, -0.5), (0, 0.0), (4, float("nan")), (4, float("inf"))])
+@pytest.mark.parametrize(
+    ("k", "prior"), [(-1, 2.0), (4, -0.5), (0, 0.0), (4, float("nan")), (4, float("inf"))]
+)
 def test_bad_parameters_are_refused(learned: expert.Expert, k: int, prior: float) -> None:
     with pytest.raises(ValueError, match="hybrid expert"):
         HybridExpert(learned, k=k, prior=prior)

@@ -62,7 +62,8 @@ def test_reward_gated_by_the_hybrid(http: httpx.Client) -> None:
     p = http.post("/dqn", json={"task_id": TASK, "actions": [[128, 30, 10]], "action_space": "pixel",
                                 "expert": "hybrid"}).json()["p_success"][0]
     assert answer["p_success"] == p
-    episode = {"task_id": TASK, "expert": "hybrid", "frames": False, "attempts": [{"completion": item["completion"]}]}
+    episode = {"task_id": TASK, "expert": "hybrid", "frames": False,
+               "attempts": [{"completion": item["completion"]}]}
     fed = http.post("/feedback", json=episode)
     assert fed.status_code == 200, fed.text
     assert fed.json()["reward"] == answer  # one attempt: /reward's answer, gated by the hybrid
@@ -87,10 +88,12 @@ def test_budget_refusal_counts_the_hybrid_rollouts(http: httpx.Client) -> None:
     limits = http.get("/limits").json()
     assert (limits["hybrid_k"], limits["hybrid_prior"]) == (K, PRIOR)
     most = limits["max_mc_rollouts"] // K
-    r = http.post("/dqn", json={"task_id": TASK, "actions": [[0.5, 0.5, 0.5]] * (most + 1), "expert": "hybrid"})
+    body = {"task_id": TASK, "actions": [[0.5, 0.5, 0.5]] * (most + 1), "expert": "hybrid"}
+    r = http.post("/dqn", json=body)
     assert r.status_code == 413, r.text
     error = r.json()["error"]
-    assert error["field"] == "actions" and "VAORA_HYBRID_K" in error["message"] and f"limit {most}" in error["message"]
+    assert error["field"] == "actions"
+    assert "VAORA_HYBRID_K" in error["message"] and f"limit {most}" in error["message"]
 
 
 @pytest.mark.parametrize(("expert", "k"), [("mc", 16), ("hybrid", 4), ("hybrid", 64)])
@@ -110,7 +113,8 @@ def test_the_hybrid_choice_carries_its_settings() -> None:
     limits = Limits.of(Settings(hybrid_k=7, hybrid_prior=0.5, mc_sigma=0.03, expert_split="cross2"))
     raw = json.dumps({"task_id": TASK, "actions": [[0.5, 0.5, 0.5]], "expert": "hybrid"}).encode()
     choice = decode("dqn", raw, limits).entries[0].expert
-    assert (choice.name, choice.split, choice.k, choice.sigma, choice.prior) == ("hybrid", "cross2", 7, 0.03, 0.5)
+    got = (choice.name, choice.split, choice.k, choice.sigma, choice.prior)
+    assert got == ("hybrid", "cross2", 7, 0.03, 0.5)
 
 
 @pytest.mark.parametrize("setting", [{"hybrid_k": 0}, {"hybrid_k": 257}, {"hybrid_prior": -1.0},
@@ -144,7 +148,9 @@ def test_a_chunks_hybrid_items_share_one_learned_pass(monkeypatch: pytest.Monkey
     prepare_chunk(jobs)
     answers = [run_job(job).value for job in jobs]
     assert len(calls) == 1  # one learned pass for the chunk; the rollouts ran per item
-    direct = expert.HybridExpert(expert.load(split), k=K, prior=PRIOR)
+    # The gate's own learned model: its scene features are cached, and features encoded under another
+    # torch thread count (another test's) may differ in the last bits.
+    direct = expert.HybridExpert(model, k=K, prior=PRIOR)
     for answer, action in zip(answers, pixels, strict=True):
         assert answer["expert"] == "hybrid"
         if answer["status"] == "INVALID":

@@ -45,8 +45,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "reward",
         help="score a JSONL file of completions (no server)",
         description='Input lines: /reward items, {"env": "phyre", "task_id": "00000:000", "completion": '
-        '"...", "expert"?: "dqn"|"mc"|"hybrid"|"sim"|"none", "expert_split"?, "reward"?: preset, "config"?: {...}} '
-        'or {"outcome": {...}, "completion": "..."}, plus an optional "id" echoed back. Output lines: '
+        '"...", "expert"?: "dqn"|"mc"|"hybrid"|"sim"|"none", "expert_split"?, "reward"?: preset, '
+        '"config"?: {...}} or {"outcome": {...}, "completion": "..."}, plus an optional "id" echoed back. Output lines: '
         'the input without the completion, plus "reward" (the /reward breakdown) or "error". '
         "A bad line gets an error; the run goes on.",
     )
