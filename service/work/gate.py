@@ -1,7 +1,8 @@
 """The expert gate in a worker: which model answers p for an `ExpertChoice`, loaded once, p cached.
 
 Every expert has one interface, `p_success(task_id, actions, action_space, block)` (`expert.Expert`,
-`expert.MonteCarloExpert`): the action space, validity and PHYRE's action mapping are the expert's.
+`expert.MonteCarloExpert`, `expert.HybridExpert`): the action space, validity and PHYRE's action mapping
+are the expert's.
 """
 
 from __future__ import annotations
@@ -11,7 +12,7 @@ from typing import Any
 
 import numpy as np
 
-from service.work.jobs import LEARNED, ExpertChoice
+from service.work.jobs import HYBRID, LEARNED, MONTE_CARLO, ExpertChoice
 
 # The learned expert scores actions in blocks of exactly this many (padded), so a p never depends on
 # batching; 64 keeps a one-item block cheap (~1 ms) while a 512-action call is 8 forward passes.
@@ -51,7 +52,7 @@ class Gate:
             ExpertUnavailableError: the expert cannot be loaded here.
             sim.errors.SimError: unknown task, unknown action space.
         """
-        model = self._model(choice)
+        model = self._model(choice, cache)
         actions = np.asarray(actions, dtype=np.float64).reshape(-1, 3)
         if not cache or choice.name != LEARNED:
             return np.asarray(model.p_success(task_id, actions, action_space, block=EXPERT_BLOCK))
@@ -66,14 +67,28 @@ class Gate:
             self._p_cache.popitem(last=False)
         return out
 
-    def _model(self, choice: ExpertChoice) -> Any:
-        if choice.name != LEARNED:
+    def _model(self, choice: ExpertChoice, cache: bool = False) -> Any:
+        if choice.name == LEARNED:
+            return self._learned_model(choice.split or self.default_split)
+        if choice.name == HYBRID:
+            learned = ExpertChoice(LEARNED, choice.split or self.default_split)
             try:
-                from expert import MonteCarloExpert
-            except ImportError as exc:
-                raise ExpertUnavailableError(f"expert 'mc' is not available ({exc})") from None
-            return MonteCarloExpert(k=choice.k, sigma=choice.sigma)
-        split = choice.split or self.default_split
+                self._learned_model(learned.split or "")
+                from expert import HybridExpert
+            except (ExpertUnavailableError, ImportError) as exc:
+                raise ExpertUnavailableError(f"expert 'hybrid' is not available: {exc}") from None
+            learned_p = _GateLearned(self, learned, cache)  # its learned p through this gate's p cache
+            return HybridExpert(learned_p, k=choice.k, sigma=choice.sigma, prior=choice.prior)
+        if choice.name != MONTE_CARLO:
+            raise ExpertUnavailableError(f"expert {choice.name!r} has no model")
+        try:
+            from expert import MonteCarloExpert
+        except ImportError as exc:
+            raise ExpertUnavailableError(f"expert 'mc' is not available ({exc})") from None
+        return MonteCarloExpert(k=choice.k, sigma=choice.sigma)
+
+    def _learned_model(self, split: str) -> Any:
+        """The shipped learned expert of a split, loaded once; a failure is remembered and raised."""
         if split in self._errors:
             raise ExpertUnavailableError(self._errors[split])
         if split not in self._learned:
@@ -91,3 +106,21 @@ class Gate:
                 )
                 raise ExpertUnavailableError(self._errors[split]) from None
         return self._learned[split]
+
+
+class _GateLearned:
+    """A split's learned expert as the gate serves it (from its p cache when asked): the hybrid's prior.
+
+    A chunk's reward items then share one learned pass per (split, task) (`prepare_chunk`), and the
+    hybrid's learned p is bitwise the `dqn` expert's.
+    """
+
+    def __init__(self, gate: Gate, choice: ExpertChoice, cache: bool) -> None:
+        self.gate, self.choice, self.cache = gate, choice, cache
+        self.split = choice.split
+
+    def p_success(
+        self, task_id: str, actions: np.ndarray, action_space: str = "normalized", block: int | None = None
+    ) -> np.ndarray:
+        """The learned p (the gate scores in blocks of `EXPERT_BLOCK` whatever `block` says)."""
+        return self.gate.p_success(self.choice, task_id, actions, action_space, cache=self.cache)
