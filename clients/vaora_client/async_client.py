@@ -181,6 +181,12 @@ class AsyncClient(BaseClient):
         item = FeedbackItem(env, task_id, attempts, expert, expert_split, reward, discount, frames)
         return await self._run(self._op_feedback(item, timeout))
 
+    async def feedback_batch(
+        self, items: Sequence[FeedbackItem], *, timeout: TimeoutArg = D
+    ) -> list[Feedback | ItemError]:
+        """See `Client.feedback_batch`."""
+        return await self._batch("/feedback", items, _decode.feedback, timeout)
+
     async def dqn(
         self,
         env: str,

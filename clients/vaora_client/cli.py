@@ -14,10 +14,13 @@ from .client import AsyncClient, Client
 from .datasets import FORMATS, build_dataset
 from .errors import ItemError, VaoraError
 from .models import REWARD_PRESETS
-from .passk import DEFAULT_KS, check_task_ids, failed_of, pass_at_k, success_of, table
+from .passk import DEFAULT_KS, PassAtK, check_task_ids, failed_of, pass_at_k, success_of, table
+from .passk_feedback import episodes_of, feedback_pass_at_k, feedback_table, score_episodes
 from .score import ScoreJob, item_from_record, score_file
 
 EXIT_STOPPED = 3  # score stopped early on a failing service; rerun to resume
+DEFAULT_K_ARG = ",".join(map(str, DEFAULT_KS))
+MAX_ATTEMPTS = 16  # attempts per episode that POST /feedback takes (docs/api.md)
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -57,13 +60,25 @@ def _parser() -> argparse.ArgumentParser:
     passk.add_argument(
         "--input", required=True, type=Path, help="JSONL: task_id, env?, tool?, attempt?, success"
     )
-    passk.add_argument("--k", default=",".join(map(str, DEFAULT_KS)), help="comma list (default 1,3,5)")
+    passk.add_argument("--k", default=DEFAULT_K_ARG, help="comma list (default 1,3,5)")
     passk.add_argument(
         "--url", help="score lines that carry a completion but no success through this service"
     )
     passk.add_argument("--expert", choices=["dqn", "mc", "sim", "none"], help="expert when scoring lines")
     passk.add_argument("--reward", choices=REWARD_PRESETS, help="reward preset when scoring lines")
     passk.add_argument("--json", action="store_true", help="print JSON instead of a table")
+    passk.add_argument(
+        "--turns",
+        type=int,
+        help="K: --input is multi-turn episodes (task_id, env?, attempts) whose first K attempts are scored "
+        "through /feedback (--url); Pass@k with feedback for k <= K",
+    )
+    passk.add_argument(
+        "--independent",
+        type=Path,
+        help="with --turns: a file of independent attempts (the --input format without --turns), reported "
+        "next to it",
+    )
     return parser
 
 
@@ -72,8 +87,23 @@ def _read_jsonl(path: Path) -> list[dict]:
         return [json.loads(line) for line in f if line.strip()]
 
 
-def _passk(args: argparse.Namespace) -> int:
-    records = _read_jsonl(args.input)
+def _as_json(results: Sequence[PassAtK]) -> list[dict]:
+    return [
+        {
+            "env": r.env,
+            "tasks": r.tasks,
+            "samples": r.samples,
+            "min_attempts": r.min_attempts,
+            "errors": r.errors,
+            "pass_at_percent": {str(k): v for k, v in r.percent().items()},
+        }
+        for r in results
+    ]
+
+
+def _independent(path: Path, args: argparse.Namespace, ks: Sequence[int]) -> list[PassAtK] | None:
+    """Pass@k of independent attempts (one line each); None when some need --url to be scored."""
+    records = _read_jsonl(path)
     check_task_ids(records)
     unscored = [
         i for i, r in enumerate(records) if success_of(r) is None and not failed_of(r) and "completion" in r
@@ -84,7 +114,7 @@ def _passk(args: argparse.Namespace) -> int:
                 f"{len(unscored)} lines have a completion but no success: pass --url to score them",
                 file=sys.stderr,
             )
-            return 2
+            return None
         with Client(url_from_env(args.url)) as client:
             results = client.reward_batch(
                 [item_from_record(records[i], args.expert, args.reward) for i in unscored]
@@ -94,26 +124,55 @@ def _passk(args: argparse.Namespace) -> int:
                 records[i]["error"] = result.to_dict()  # a failed attempt, reported in `errors`
             else:
                 records[i]["success"] = result.success
+    return pass_at_k(records, ks)
+
+
+def _passk(args: argparse.Namespace) -> int:
     ks = tuple(int(k) for k in args.k.split(","))
-    results = pass_at_k(records, ks)
+    if args.turns is None:
+        if args.independent is not None:
+            print("--independent goes with --turns (the episodes file is --input)", file=sys.stderr)
+            return 2
+        results = _independent(args.input, args, ks)
+        if results is None:
+            return 2
+        print(json.dumps(_as_json(results)) if args.json else table(results))
+        return 0
+    return _passk_turns(args, ks)
+
+
+def _passk_turns(args: argparse.Namespace, ks: tuple[int, ...]) -> int:
+    """Pass@k with feedback of an episodes file, next to Pass@k of independent attempts when given."""
+    if not 1 <= args.turns <= MAX_ATTEMPTS:
+        print(f"--turns must be 1..{MAX_ATTEMPTS} (the attempts /feedback takes)", file=sys.stderr)
+        return 2
+    if args.k == DEFAULT_K_ARG:  # the paper's k up to K, and K itself
+        ks = tuple(sorted({k for k in ks if k <= args.turns} | {args.turns}))
+    elif max(ks) > args.turns:
+        print(f"--k {args.k}: k cannot exceed --turns {args.turns}", file=sys.stderr)
+        return 2
+    episodes = episodes_of(_read_jsonl(args.input))
+    with Client(url_from_env(args.url)) as client:
+        scores = score_episodes(client, episodes, args.turns, expert=args.expert, reward=args.reward)
+    feedback = feedback_pass_at_k(scores, ks)
+    independent = None if args.independent is None else _independent(args.independent, args, ks)
+    if args.independent is not None and independent is None:
+        return 2
     if args.json:
-        print(
-            json.dumps(
-                [
-                    {
-                        "env": r.env,
-                        "tasks": r.tasks,
-                        "samples": r.samples,
-                        "min_attempts": r.min_attempts,
-                        "errors": r.errors,
-                        "pass_at_percent": {str(k): v for k, v in r.percent().items()},
-                    }
-                    for r in results
-                ]
-            )
-        )
-    else:
-        print(table(results))
+        rows = [
+            {"env": r.env, "tasks": r.tasks, "episodes": r.episodes, "attempts": r.attempts,
+             "shortest": r.shortest, "errors": r.errors, "reward_mean": r.reward_mean,
+             "pass_at_percent": {str(k): v for k, v in r.percent().items()}}
+            for r in feedback
+        ]
+        print(json.dumps({"turns": args.turns, "with_feedback": rows,
+                          "independent": None if independent is None else _as_json(independent)}))
+        return 0
+    print(f"Pass@k with feedback (first {args.turns} attempts of each episode, through /feedback):")
+    print(feedback_table(feedback))
+    if independent is not None:
+        print(f"Pass@k of independent attempts ({args.independent}):")
+        print(table(independent))
     return 0
 
 

@@ -182,6 +182,10 @@ class Client(BaseClient):
         item = FeedbackItem(env, task_id, attempts, expert, expert_split, reward, discount, frames)
         return self._run(self._op_feedback(item, timeout))
 
+    def feedback_batch(self, items: Sequence[FeedbackItem], *, timeout: TimeoutArg = D) -> list[Feedback | ItemError]:
+        """Many episodes' latest attempts; one Feedback or ItemError per item, in input order."""
+        return self._batch("/feedback", items, _decode.feedback, timeout)
+
     def dqn(
         self,
         env: str,

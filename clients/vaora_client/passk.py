@@ -146,3 +146,4 @@ def table(results: Sequence[PassAtK]) -> str:
                 "counts the missing attempts as failures"
             )
     return "\n".join(rows)
+
