@@ -45,13 +45,15 @@ $(INTEG_STAMP): pyproject.toml clients/pyproject.toml
 	test -x $(INTEG)/bin/python || $(PYTHON) -m venv $(INTEG)
 	$(INTEG)/bin/pip install -q --upgrade pip
 	$(INTEG)/bin/pip install -q torch==2.13.0
-	$(INTEG)/bin/pip install -q -e '.[dev,ray]' -e './clients[datasets]' ./native verl==0.9.1 trl==1.20.0 transformers==5.10.4
+	# jmespath: TRL's tool-call parser (the multi-turn adapter) needs it on transformers < 5.13.
+	$(INTEG)/bin/pip install -q -e '.[dev,ray]' -e './clients[datasets]' ./native verl==0.9.1 trl==1.20.0 \
+		transformers==5.10.4 jmespath==1.1.0
 	touch $(INTEG_STAMP)
 
 test-integrations: $(INTEG_STAMP)
 	$(INTEG)/bin/python -m pytest -q -p no:cacheprovider tests/test_client_integrations.py \
-		tests/test_client_verl.py tests/test_client_trl.py tests/test_client_datasets.py tests/test_client_live.py \
-		tests/test_ray_batch.py tests/test_ray_service.py
+		tests/test_client_verl.py tests/test_client_trl.py tests/test_client_trl_multiturn.py tests/test_client_datasets.py \
+		tests/test_client_live.py tests/test_ray_batch.py tests/test_ray_service.py
 
 bench: install
 	$(BIN)/python benchmarks/speed_phyre.py

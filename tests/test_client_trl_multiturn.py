@@ -195,7 +195,7 @@ def _scripted_policy():
     tok = Tokenizer(models.BPE(vocab={ch: i for i, ch in enumerate(alphabet)}, merges=[]))
     tok.pre_tokenizer = pre_tokenizers.ByteLevel(add_prefix_space=False)
     tok.decoder = decoders.ByteLevel()
-    tok.add_special_tokens(["<|user|>", "<|assistant|>", "<|retry|>", "<|tool|>", "<|im_end|>"])
+    tok.add_special_tokens(["<|user|>", "<|assistant|>", "<|retry|>", "<|tool|>", "<|im_end|>", "<|unused|>"])
     miss, hit = _tool_call(MISS), _tool_call(TRACE)
     tok.add_tokens([AddedToken(t, normalized=False, special=False) for t in (miss, hit)])
     tokenizer = PreTrainedTokenizerFast(tokenizer_object=tok, eos_token="<|im_end|>", pad_token="<|im_end|>")
@@ -204,21 +204,26 @@ def _scripted_policy():
     size = len(tokenizer)
     ids = tokenizer.convert_tokens_to_ids
     config = GPT2Config(vocab_size=size, n_positions=4096, n_embd=size, n_layer=1, n_head=1,
-                        eos_token_id=ids("<|im_end|>"), pad_token_id=ids("<|im_end|>"), tie_word_embeddings=False)
+                        eos_token_id=ids("<|im_end|>"), pad_token_id=ids("<|im_end|>"), bos_token_id=None,
+                        tie_word_embeddings=False, embd_pdrop=0.0, attn_pdrop=0.0, resid_pdrop=0.0)
     model = GPT2LMHeadModel(config)
+    nexts = torch.zeros(size, size)  # [next, current]: which tokens may follow each token
+    nexts[ids("<|im_end|>"), :] = 1.0  # by default: end the turn
+    nexts[:, ids("<|assistant|>")] = 0.0
+    nexts[ids(miss), ids("<|assistant|>")] = 1.0
+    nexts[:, ids("<|retry|>")] = 0.0
+    nexts[ids(miss), ids("<|retry|>")] = nexts[ids(hit), ids("<|retry|>")] = 1.0
+    # ln_f centres the one-hot state, which would add -row_sum/sqrt(size) to every logit of a row; a column
+    # no token ever reaches (`<|unused|>`) makes each row sum to 0, so logits are exactly 20 * nexts[:, current].
+    nexts[:, ids("<|unused|>")] = 0.0
+    nexts[:, ids("<|unused|>")] = -nexts.sum(dim=1)
     with torch.no_grad():
         for p in model.parameters():
-            p.zero_()
-        model.transformer.wte.weight.copy_(torch.eye(size))  # one-hot: position and attention add nothing
-        model.transformer.h[0].ln_1.weight.fill_(1.0)
-        model.transformer.h[0].ln_2.weight.fill_(1.0)
-        model.transformer.ln_f.weight.fill_(1.0)
-        head = model.lm_head.weight  # [next, current]
-        head[ids("<|im_end|>"), :] = 3.0  # by default: end the turn
-        head[:, ids("<|assistant|>")] = 0.0
-        head[ids(miss), ids("<|assistant|>")] = 3.0
-        head[:, ids("<|retry|>")] = 0.0
-        head[ids(miss), ids("<|retry|>")] = head[ids(hit), ids("<|retry|>")] = 3.0
+            p.zero_()  # attention and MLP add nothing; position embeddings are zero
+        model.transformer.wte.weight.copy_(torch.eye(size))
+        for norm in (model.transformer.h[0].ln_1, model.transformer.h[0].ln_2, model.transformer.ln_f):
+            norm.weight.fill_(1.0)
+        model.lm_head.weight.copy_(20.0 / size**0.5 * nexts)
     return model, tokenizer
 
 
@@ -233,7 +238,7 @@ def test_trl_grpo_trainer_plays_two_turn_episodes(server, tmp_path: Path) -> Non
         {"prompt": [prompt, prompt], "task_id": [TASK, TASK], "env": ["phyre", "phyre"], "turns": [2, 1]}
     )
     args = GRPOConfig(
-        output_dir=str(tmp_path / "out"), per_device_train_batch_size=8, num_generations=4,
+        output_dir=str(tmp_path / "out"), per_device_train_batch_size=16, num_generations=8,
         max_completion_length=3000, max_tool_calling_iterations=2, max_steps=1, report_to=[], use_cpu=True,
         logging_steps=1, save_strategy="no", seed=0,
     )
@@ -244,31 +249,36 @@ def test_trl_grpo_trainer_plays_two_turn_episodes(server, tmp_path: Path) -> Non
     )
     trainer.train()
 
-    # TRL's own record of the step: the rollouts in order, what it fed back, and the rewards it used.
+    # TRL's own record of the step: the rollouts in order (a group's 8 together), what it fed back to the
+    # policy, the rewards it took and the advantages it computed from them.
     environments = trainer.environments
     completions = list(trainer._logs["completion"])
     gated = list(trainer._logs["rewards"]["vaora_episode_gated"])
     grounding = list(trainer._logs["rewards"]["vaora_episode_grounding"])
-    assert len(environments) == len(completions) == 8
-    assert sorted(env.turns for env in environments) == [1] * 4 + [2] * 4
+    advantages = list(trainer._logs["advantages"])
+    assert len(environments) == len(completions) == len(advantages) == 16
     with Client(server.url) as client:
         single = client.reward("phyre", TASK, MISS, expert="sim")
-    second_attempts = set()
-    for env, completion, g, r in zip(environments, completions, gated, grounding, strict=True):
+    second_attempts = []
+    for env, completion, g, r, advantage in zip(environments, completions, gated, grounding, advantages, strict=True):
         texts = [a["completion"] for a in env.attempts]
         assert len(texts) == env.turns and texts[0] == MISS  # one attempt per turn, the first always MISS
         fed_back = [m["content"] for m in completion if m["role"] == "tool"]
-        # The policy called again after its last turn: TRL ran that call too, and it was not scored.
-        assert fed_back[len(texts):] == ["The episode is over; this attempt is not scored."][: len(fed_back) - len(texts)]
         for j in range(len(texts)):
             assert fed_back[j] == _direct(server.url, texts[: j + 1]).text
+        # max_tool_calling_iterations=2: a K=1 episode's second call was answered but not scored.
+        assert fed_back[len(texts):] == ["The episode is over; this attempt is not scored."] * (2 - len(texts))
         episode = _direct(server.url, texts).episode
         assert (g, r) == (pytest.approx(episode["gated"]), pytest.approx(episode["grounding"]))
         if env.turns == 1:
             assert (g, r) == (pytest.approx(single.gated), pytest.approx(single.grounding))
+            assert abs(advantage) < 1e-2  # the same attempt in the whole group (float32 rounding / 1e-4)
         else:
-            second_attempts.add(texts[1])
+            second_attempts.append(texts[1])
+            assert (advantage > 0) == (texts[1] == TRACE)  # solving on the second try beats missing twice
+    # Sampled 1/2 each after feedback: both happened in the group (probability 1 - 2/2**8; seeded), so
+    # the step had a gradient.
+    assert set(second_attempts) == {MISS, TRACE}
     logged = trainer.state.log_history[0]
-    assert logged["rewards/vaora_episode_gated/mean"] == pytest.approx(sum(gated) / 8)
-    assert logged["vaora/attempts_mean"] == pytest.approx(1.5)
-    assert second_attempts <= {MISS, TRACE}
+    assert logged["rewards/vaora_episode_gated/mean"] == pytest.approx(sum(gated) / 16)
+    assert logged["vaora/attempts_mean"] == pytest.approx(1.5) and logged["grad_norm"] > 0
