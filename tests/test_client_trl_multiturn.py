@@ -173,7 +173,9 @@ CHAT_TEMPLATE = (
     "{{ {'name': c['function']['name'], 'arguments': c['function']['arguments']} | tojson }}\n</tool_call>"
     "{% endfor %}<|im_end|>"
     "{% elif m['role'] == 'tool' %}<|tool|>{{ m['content'] }}<|im_end|>"
-    "{% else %}<|user|>{{ m['content'] if m['content'] is string else '' }}<|im_end|>{% endif %}"
+    "{% elif m['content'] is string %}<|user|>{{ m['content'] }}<|im_end|>"
+    "{% else %}<|user|>{% for p in m['content'] if p['type'] == 'text' %}{{ p['text'] }}{% endfor %}<|im_end|>"
+    "{% endif %}"
     "{% endfor %}"
     "{% if add_generation_prompt %}"
     "{% if messages[-1]['role'] == 'tool' %}<|retry|>{% else %}<|assistant|>{% endif %}{% endif %}"
@@ -203,7 +205,7 @@ def _scripted_policy():
     tokenizer.response_schema = qwen3_schema
     size = len(tokenizer)
     ids = tokenizer.convert_tokens_to_ids
-    config = GPT2Config(vocab_size=size, n_positions=4096, n_embd=size, n_layer=1, n_head=1,
+    config = GPT2Config(vocab_size=size, n_positions=8192, n_embd=size, n_layer=1, n_head=1,
                         eos_token_id=ids("<|im_end|>"), pad_token_id=ids("<|im_end|>"), bos_token_id=None,
                         tie_word_embeddings=False, embd_pdrop=0.0, attn_pdrop=0.0, resid_pdrop=0.0)
     model = GPT2LMHeadModel(config)
@@ -225,6 +227,20 @@ def _scripted_policy():
             norm.weight.fill_(1.0)
         model.lm_head.weight.copy_(20.0 / size**0.5 * nexts)
     return model, tokenizer
+
+
+def _check_rollout(url: str, env: vmt.VaoraEpisode, completion: list, reward: tuple, calls: int) -> list[str]:
+    """One rollout as TRL recorded it against what the service says of its attempts; the attempts' texts."""
+    texts = [a["completion"] for a in env.attempts]
+    assert 1 <= len(texts) <= env.turns and texts[0] == MISS  # the scripted policy always tries MISS first
+    fed_back = [m["content"] for m in completion if m["role"] == "tool"]
+    for j in range(len(texts)):
+        assert fed_back[j] == _direct(url, texts[: j + 1], env.task[1]).text
+    # TRL ran `calls` tool calls (max_tool_calling_iterations); those after the episode's end were not scored.
+    assert fed_back[len(texts):] == ["The episode is over; this attempt is not scored."] * (calls - len(texts))
+    episode = _direct(url, texts, env.task[1]).episode
+    assert reward == (pytest.approx(episode["gated"]), pytest.approx(episode["grounding"]))
+    return texts
 
 
 def test_trl_grpo_trainer_plays_two_turn_episodes(server, tmp_path: Path) -> None:
@@ -261,15 +277,8 @@ def test_trl_grpo_trainer_plays_two_turn_episodes(server, tmp_path: Path) -> Non
         single = client.reward("phyre", TASK, MISS, expert="sim")
     second_attempts = []
     for env, completion, g, r, advantage in zip(environments, completions, gated, grounding, advantages, strict=True):
-        texts = [a["completion"] for a in env.attempts]
-        assert len(texts) == env.turns and texts[0] == MISS  # one attempt per turn, the first always MISS
-        fed_back = [m["content"] for m in completion if m["role"] == "tool"]
-        for j in range(len(texts)):
-            assert fed_back[j] == _direct(server.url, texts[: j + 1]).text
-        # max_tool_calling_iterations=2: a K=1 episode's second call was answered but not scored.
-        assert fed_back[len(texts):] == ["The episode is over; this attempt is not scored."] * (2 - len(texts))
-        episode = _direct(server.url, texts).episode
-        assert (g, r) == (pytest.approx(episode["gated"]), pytest.approx(episode["grounding"]))
+        texts = _check_rollout(server.url, env, completion, (g, r), calls=2)
+        assert len(texts) == env.turns  # MISS never solves this task: every turn was used
         if env.turns == 1:
             assert (g, r) == (pytest.approx(single.gated), pytest.approx(single.grounding))
             assert abs(advantage) < 1e-2  # the same attempt in the whole group (float32 rounding / 1e-4)
@@ -282,3 +291,37 @@ def test_trl_grpo_trainer_plays_two_turn_episodes(server, tmp_path: Path) -> Non
     logged = trainer.state.log_history[0]
     assert logged["rewards/vaora_episode_gated/mean"] == pytest.approx(sum(gated) / 16)
     assert logged["vaora/attempts_mean"] == pytest.approx(1.5) and logged["grad_norm"] > 0
+
+
+def test_the_example_script_trains_on_a_vaora_client_dataset(server, tmp_path: Path) -> None:
+    pytest.importorskip("trl")
+    import importlib.util
+    import subprocess
+    import sys
+
+    from datasets import load_from_disk
+
+    cli = Path(sys.executable).parent / "vaora-client"
+    subprocess.run([str(cli), "dataset", "--url", server.url, "--env", "phyre", "--split", "cross1-test",
+                    "--out", str(tmp_path / "data"), "--format", "trl", "--limit", "2"], check=True)
+    dataset = load_from_disk(str(tmp_path / "data" / "trl" / "cross1-test")).remove_columns("image")
+    dataset = dataset.map(  # the appendix prompt's text parts only: a text model
+        lambda row: {"prompt": [{"role": m["role"], "content": [{"type": "text", "text": p["text"]}
+                                                                  for p in m["content"] if p["type"] == "text"]}
+                                for m in row["prompt"]]}
+    )
+    spec = importlib.util.spec_from_file_location("train", ROOT / "clients" / "examples" / "trl_multiturn" / "train.py")
+    example = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(example)
+    model, tokenizer = _scripted_policy()
+    trainer = example.build_trainer(
+        model, dataset, url=server.url, turns=2, processing_class=tokenizer, output_dir=str(tmp_path / "out"),
+        use_cpu=True, bf16=False, max_steps=1, num_generations=2, per_device_train_batch_size=4,
+        max_completion_length=3000, report_to=[],
+        save_strategy="no", logging_steps=1,
+    )
+    trainer.train()
+    rewards = zip(trainer._logs["rewards"]["vaora_episode_gated"], trainer._logs["rewards"]["vaora_episode_grounding"])
+    for env, completion, reward in zip(trainer.environments, trainer._logs["completion"], rewards, strict=True):
+        assert env.task[1] in set(dataset["task_id"]) and env.turns == 2
+        _check_rollout(server.url, env, completion, reward, calls=2)
