@@ -8,7 +8,9 @@ from pathlib import Path
 import vaora_client
 import vaora_client.errors
 import vaora_client.models
+import vaora_client.passk_feedback
 import vaora_client.trl
+import vaora_client.trl_multiturn
 import vaora_client.verl
 
 PACKAGE = Path(vaora_client.__file__).parent
@@ -19,7 +21,9 @@ def test_all_sorted_and_complete() -> None:
         vaora_client,
         vaora_client.errors,
         vaora_client.models,
+        vaora_client.passk_feedback,
         vaora_client.trl,
+        vaora_client.trl_multiturn,
         vaora_client.verl,
     ):
         names = module.__all__

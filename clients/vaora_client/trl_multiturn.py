@@ -25,8 +25,8 @@ from .trl import ServiceSettings, _client, completion_text
 
 __all__ = [
     "EPISODE_COMPONENTS",
-    "ITEM_ERRORS",
     "EpisodeSettings",
+    "ITEM_ERRORS",
     "VaoraEpisode",
     "VaoraEpisodeReward",
     "episode_factory",
