@@ -73,6 +73,18 @@ def test_a_policy_that_never_calls_the_tool_made_one_attempt(server) -> None:
     assert env.attempts == ({"completion": TRACE},) and score == pytest.approx(_direct(server.url, [TRACE]).episode["score"])
 
 
+def test_frames_come_back_as_trls_multimodal_tool_answer(server) -> None:
+    pytest.importorskip("PIL")
+    env = _episode(server.url, frames=True)
+    env.reset(task_id=TASK, turns=2)
+    blocks = _play(env, MISS)
+    images, text = blocks[:-1], blocks[-1]
+    assert text == {"type": "text", "text": _direct(server.url, [MISS]).text}
+    names = [frame["name"] for frame in env.feedbacks[0].frames]
+    assert len(images) == len(names) and "final" in names  # one image per key frame, in order
+    assert all(b["type"] == "image" and b["image"].size == (256, 256) for b in images)
+
+
 @pytest.mark.parametrize(
     "answer,why",
     [
