@@ -105,6 +105,15 @@ def _cache(args: argparse.Namespace) -> int:
     return 0
 
 
+def _shown(path: Path) -> str:
+    """A path as the checkpoint and its card record it: relative to the working directory when inside it
+    (so no machine path is stored), else as given."""
+    try:
+        return str(path.resolve().relative_to(Path.cwd().resolve()))
+    except ValueError:
+        return str(path)
+
+
 def _blend(args: argparse.Namespace) -> int:
     from expert.stacked import with_blend
 
@@ -134,7 +143,7 @@ def _train(args: argparse.Namespace) -> int:
         from expert.stacked_train import StackedConfig, train_stacked
 
         base = args.base or Path(__file__).parent / "weights" / f"cnn-{args.split}.pt"
-        stacked = StackedConfig(split=args.split, base=str(base), steps=args.steps, batch=args.batch, lr=args.lr,
+        stacked = StackedConfig(split=args.split, base=_shown(base), steps=args.steps, batch=args.batch, lr=args.lr,
                                 weight_decay=args.weight_decay, seed=args.seed,
                                 template_dropout=args.template_dropout, tie_dropout=args.tie_dropout)
         meta = train_stacked(stacked, out, args.dir, command=command)
