@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from enum import IntEnum
 from typing import Any
 
@@ -104,7 +104,12 @@ class Placement:
 
 @dataclass(frozen=True, slots=True)
 class Outcome:
-    """The outcome of one action on one task. `to_dict()` is the JSON form in docs/outcome.md."""
+    """The outcome of one action on one task. `to_dict()` is the JSON form in docs/outcome.md.
+
+    Immutable (frozen, its collections tuples), so what the rewards derive from it is derived once
+    and kept in `derived` (`service.vaora.truth.truth_of`); it takes no part in equality, the repr,
+    the JSON form or `dataclasses.replace`, which starts a new outcome without it.
+    """
 
     env: str
     objects: tuple[SceneObject, ...]
@@ -116,6 +121,7 @@ class Outcome:
     events: tuple[Event, ...] = ()
     placements: tuple[Placement, ...] = ()
     first_contact_index: int | None = None
+    derived: Any = field(default=None, init=False, repr=False, compare=False)
 
     @property
     def action_status(self) -> str | None:

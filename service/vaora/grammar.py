@@ -183,9 +183,10 @@ def scene_claim(line: str) -> SceneClaim | None:
     """`[NAME] is at [LABEL] [x, y] with size [d]` (also `is located at the`, `with a size of`)."""
     m = _SCENE_FAST.fullmatch(line.upper()) if len(line) <= MAX_LINE_CHARS else None
     if m is not None:
-        name, label = m.group(1), normalize_label(m.group(2))
+        name, label, x, y, size = m.groups()
+        label = normalize_label(label)
         if label is not None and _plain(name) and " IS " not in f" {name} ":
-            return SceneClaim(name, label, float(m.group(3)), float(m.group(4)), float(m.group(5)))
+            return SceneClaim(name, label, float(x), float(y), float(size))
     return _scene_tokens(line)
 
 
@@ -350,7 +351,8 @@ def placement_claim(line: str) -> PlacementClaim | None:
     """`[RED BALL] is located at the [LABEL] of the [REF]` (`RED OBJECT`; `is at`, `placed`, ...)."""
     m = _PLACEMENT_FAST.fullmatch(line.upper()) if len(line) <= MAX_LINE_CHARS else None
     if m is not None:
-        subject, label, reference = m.group(1), normalize_label(m.group(2)), m.group(3)
+        subject, label, reference = m.groups()
+        label = normalize_label(label)
         if subject in ACTION_NAMES and label is not None and _plain(reference):
             return PlacementClaim(label, WHOLE_SCENE if reference in SCENE_NAMES else reference)
     return _placement_tokens(line)

@@ -37,6 +37,8 @@ _TAG = re.compile(r"<[ \t]{0,8}(/?)[ \t]{0,8}([A-Za-z_][A-Za-z0-9_]{0,39})[ \t]{
 _KNOWN = frozenset((*SECTIONS, THINK))
 # Any other tag (unpadded) makes the format wrong; looked for only when the sections are in order.
 _ANY_TAG = re.compile(r"</?[A-Za-z_][A-Za-z0-9_]{0,39}>")
+# What follows each `<` of the prompt's exact layout: the seven sections' tags, in order (`_sections`).
+_HEADS = tuple(head for name in SECTIONS for head in (f"{name}>", f"/{name}>"))
 # Characters tolerated between sections besides whitespace: quotes and code fences around the whole
 # answer (the paper's Virtual-Tool trace, Appendix "Qualitative Results", ends in a stray `"`).
 _STRAY = frozenset(" \t\r\n\f\v\"'`")
@@ -117,23 +119,17 @@ def parse(completion: str, config: RewardConfig = DEFAULT_CONFIG) -> Reasoning:
     truncated = len(text) > config.max_completion_chars
     if truncated:
         text = text[-config.max_completion_chars:]
-    tags = _tags(text)
-    blocks = _blocks(tags)
-
-    def last(name: str) -> str | None:
-        found = blocks.get(name)
-        return None if not found else text[found[0][0]:found[0][1]]
-
-    action, action_error = _action(last("action"))
+    bodies, extra, format_ok = _sections(text)
+    action, action_error = _action(bodies.get("action"))
     return Reasoning(
-        scene=_lines(last("scene_answer"), grammar.scene_claim),
-        collisions=_lines(last("causal_actions_answer"), grammar.collision_claim, config.max_collision_lines),
-        placements=_lines(last("placement_answer"), grammar.placement_claim, config.max_placement_lines),
+        scene=_lines(bodies.get("scene_answer"), grammar.scene_claim),
+        collisions=_lines(bodies.get("causal_actions_answer"), grammar.collision_claim, config.max_collision_lines),
+        placements=_lines(bodies.get("placement_answer"), grammar.placement_claim, config.max_placement_lines),
         action=action,
         action_error=action_error,
-        format_ok=not truncated and _format_ok(text, tags),
+        format_ok=not truncated and format_ok,
         truncated=truncated,
-        extra_blocks=tuple(max(0, len(blocks.get(name, ())) - 1) for name in ANSWER_SECTIONS),  # type: ignore[arg-type]
+        extra_blocks=extra,
     )
 
 
@@ -149,10 +145,29 @@ def parse_action(completion: str, config: RewardConfig = DEFAULT_CONFIG) -> tupl
         and the gate p is 0 so there is nothing worth simulating.
     """
     text = completion if isinstance(completion, str) else ""
-    text = text[-config.max_completion_chars:]
-    found = _blocks(_tags(text)).get("action")
-    action, error = _action(None if not found else text[found[0][0]:found[0][1]])
+    action, error = _action(_sections(text[-config.max_completion_chars:])[0].get("action"))
     return action if error is None else None
+
+
+def _sections(text: str) -> tuple[dict[str, str], tuple[int, int, int], bool]:
+    """The body of each section's scored (last) block, the extra blocks of the three answer sections,
+    and whether the format is the prompt's (`_format_ok`).
+
+    Fast path: a text with exactly fourteen `<` that are the plain section tags in order is the
+    prompt's layout; its blocks are the pieces between them, each section once (what `_tags` and
+    `_blocks` find there too), and its format is right when the gaps around the blocks are blank.
+    """
+    if text.count("<") == len(_HEADS):
+        parts = text.split("<")
+        if all(map(str.startswith, parts[1:], _HEADS)):
+            bodies = {name: parts[2 * k + 1][len(name) + 1:] for k, name in enumerate(SECTIONS)}
+            gaps = (parts[0], *(parts[2 * k + 2][len(name) + 2:] for k, name in enumerate(SECTIONS)))
+            return bodies, (0, 0, 0), all(map(_STRAY.issuperset, gaps))
+    tags = _tags(text)
+    blocks = _blocks(tags)
+    bodies = {name: text[found[0][0]:found[0][1]] for name, found in blocks.items()}
+    extra = tuple(max(0, len(blocks.get(name, ())) - 1) for name in ANSWER_SECTIONS)
+    return bodies, extra, _format_ok(text, tags)  # type: ignore[return-value]
 
 
 def _tags(text: str) -> list[tuple[int, int, bool, str]]:

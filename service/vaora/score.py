@@ -36,7 +36,7 @@ from service.vaora.grammar import CHAIN_SUBJECT, ROTATE, VERBS, CollisionClaim, 
 from service.vaora.labels import soft
 from service.vaora.parse import Line, Reasoning, parse
 from service.vaora.presets import DEFAULT_PRESET, get_preset
-from service.vaora.truth import TrueEvent, TrueObject, Truth, read_truth
+from service.vaora.truth import TrueEvent, TrueObject, Truth, truth_of
 from sim.claims import BLOCK, COLLISION, ROTATION
 from sim.labels import WHOLE_SCENE
 from sim.outcome import Outcome, SimulationStatus
@@ -91,7 +91,7 @@ def score_reasoning(
         ValueError: the outcome holds a non-finite coordinate, or the preset is unknown.
     """
     variant = get_preset(preset)
-    truth = read_truth(outcome)
+    truth = truth_of(outcome)
     copies = reasoning.extra_blocks
     r_g, scene_verdicts = _grounding(reasoning.scene, truth, config, copies[0])
     r_c, collision_verdicts = _collision(reasoning.collisions, truth, config, copies[1])

@@ -91,8 +91,26 @@ def norm_name(name: str) -> str:
     return upper
 
 
+def truth_of(outcome: Outcome) -> Truth:
+    """The Truth of an outcome, read once per Outcome object and kept with it (`Outcome.derived`).
+
+    An Outcome is frozen; one whose objects or events are not tuples (a caller's, built by hand from
+    lists) could still change, so its truth is read afresh each time.
+
+    Raises:
+        ValueError: a coordinate of an object, event or the action is not finite (every time).
+    """
+    truth = outcome.derived
+    if type(truth) is Truth:
+        return truth
+    truth = read_truth(outcome)
+    if type(outcome.objects) is tuple and type(outcome.events) is tuple:
+        object.__setattr__(outcome, "derived", truth)
+    return truth
+
+
 def read_truth(outcome: Outcome) -> Truth:
-    """The Truth of an outcome.
+    """The Truth of an outcome, read from it (`truth_of` reads it once per outcome).
 
     Raises:
         ValueError: a coordinate of an object, event or the action is not finite.
