@@ -114,11 +114,14 @@ def tokens(line: str) -> list[str] | None:
     bullet = _BULLET.match(text)
     if bullet:
         text = text[bullet.end():]
-    out: list[str] = []
-    for t in _TOKEN.findall(text):
-        if t in _IGNORED or (t in _UNITS and out and _is_number(out[-1])):
-            continue
-        out.append(t)
+    if "PX" in text or "PIXEL" in text:  # a unit may follow a number
+        out: list[str] = []
+        for t in _TOKEN.findall(text):
+            if t in _IGNORED or (t in _UNITS and out and _is_number(out[-1])):
+                continue
+            out.append(t)
+    else:
+        out = [t for t in _TOKEN.findall(text) if t not in _IGNORED]
     while out and out[-1] in _TRAILING:
         out.pop()
     return out
@@ -181,13 +184,18 @@ def _rotation(toks: list[str], i: int) -> tuple[str, int] | None:
 
 def scene_claim(line: str) -> SceneClaim | None:
     """`[NAME] is at [LABEL] [x, y] with size [d]` (also `is located at the`, `with a size of`)."""
-    m = _SCENE_FAST.fullmatch(line.upper()) if len(line) <= MAX_LINE_CHARS else None
+    if len(line) > MAX_LINE_CHARS:
+        return None
+    upper = line.upper()
+    m = _SCENE_FAST.fullmatch(upper)
     if m is not None:
         name, label, x, y, size = m.groups()
         label = normalize_label(label)
         if label is not None and _plain(name) and " IS " not in f" {name} ":
             return SceneClaim(name, label, float(x), float(y), float(size))
-    return _scene_tokens(line)
+    # Every spelling ends in `size [d]`: without the word the token matcher cannot match (a cheap
+    # exit for a flood of malformed lines, the slow path's worst case).
+    return _scene_tokens(line) if "SIZE" in upper else None
 
 
 def _scene_tokens(line: str) -> SceneClaim | None:

@@ -231,16 +231,23 @@ def _lines(body: str | None, claim_of: object, limit: int | None = None) -> tupl
     """Non-blank lines of a block, each parsed by `claim_of` (a grammar function).
 
     Lines past the section's `limit` are kept unparsed (claim None): they are `over_limit` whatever
-    they say, so reading them would only cost time.
+    they say, so reading them would only cost time. A claim is a pure function of its line's text, so
+    a repeated line shares the first one's.
     """
     if body is None:
         return ()
     out: list[Line] = []
     append = out.append
+    claims: dict[str, object] = {}  # a line repeated in the block is parsed once: a flood costs its Lines
     for raw in body.splitlines():
         stripped = raw.strip()
         if stripped:
-            claim = None if limit is not None and len(out) >= limit else claim_of(stripped)  # type: ignore[operator]
+            if limit is not None and len(out) >= limit:
+                claim = None
+            elif stripped in claims:
+                claim = claims[stripped]
+            else:
+                claim = claims[stripped] = claim_of(stripped)  # type: ignore[operator]
             append(Line(len(out), stripped[:MAX_LINE_TEXT], claim))
     return tuple(out)
 

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import NamedTuple
 
 from service.vaora.config import SCENE_VALUE_MAX, SCENE_VALUE_MIN
 from sim.labels import relative_label, scene_label
@@ -12,9 +13,12 @@ from sim.outcome import Outcome, SimulationStatus
 _ROTATION_SPELLINGS = {"COUNTERCLOCKWISE": "COUNTER-CLOCKWISE", "ANTICLOCKWISE": "COUNTER-CLOCKWISE"}
 
 
-@dataclass(frozen=True, slots=True)
-class TrueObject:
-    """A scene object as a scene line can state it: centre and size clipped into [0, 256]."""
+class TrueObject(NamedTuple):
+    """A scene object as a scene line can state it: centre and size clipped into [0, 256].
+
+    TrueObject and TrueEvent are named tuples (immutable, and several times cheaper to build than a
+    frozen dataclass): an outcome from the simulator is usually scored once, so they are read per call.
+    """
 
     name: str
     x: float
@@ -24,8 +28,7 @@ class TrueObject:
     bbox: tuple[float, float, float, float]
 
 
-@dataclass(frozen=True, slots=True)
-class TrueEvent:
+class TrueEvent(NamedTuple):
     """An event as a causal line can state it: contact point clipped into [0, 256]^2.
 
     Attributes:
