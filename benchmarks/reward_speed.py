@@ -89,13 +89,17 @@ def long_completions() -> dict[str, tuple[str, dict[str, Any]]]:
             "hostile_scene_lines_1mb": (hostile, outcome)}
 
 
-def per_item_seconds(fn: Callable[[], None], n: int, repeats: int) -> tuple[list[float], list[float]]:
-    """Wall and CPU (process) seconds per item of each repeat of `fn`, which processes `n` items.
+def per_item_seconds(fn: Callable[[], None], n: int, repeats: int,
+                     setup: Callable[[], None] | None = None) -> tuple[list[float], list[float]]:
+    """Wall and CPU (process) seconds per item of each repeat of `fn`, which processes `n` items;
+    `setup` runs untimed before each repeat.
 
     CPU time is what one core spends; on a shared machine wall time also counts waiting for the core.
     """
     wall, cpu = [], []
     for _ in range(repeats):
+        if setup is not None:
+            setup()
         start, start_cpu = time.perf_counter(), time.process_time()
         fn()
         wall.append((time.perf_counter() - start) / n)
@@ -111,8 +115,11 @@ def measure(n: int, repeats: int, long: bool) -> dict[str, Any]:
     raw = completions(n, random.Random(SEED))
     shared = {id(o): Outcome.from_dict(o) for _, o in raw}  # the two outcomes, one object each
     items = [(t, shared[id(o)]) for t, o in raw]
-    fresh = [(t, Outcome.from_dict(o)) for t, o in raw]  # a distinct object per completion
+    fresh: list[tuple[str, Outcome]] = []
     texts = [t for t, _ in raw]
+
+    def new_outcomes() -> None:  # a distinct object per completion, new each repeat: nothing kept helps
+        fresh[:] = [(t, Outcome.from_dict(o)) for t, o in raw]
 
     def run_score() -> None:
         for text, outcome in items:
@@ -134,7 +141,7 @@ def measure(n: int, repeats: int, long: bool) -> dict[str, Any]:
     out: dict[str, Any] = {
         "reward_version": REWARD_VERSION,
         "parse_and_score": per_item_seconds(run_score, n, repeats),
-        "parse_and_score_fresh_outcomes": per_item_seconds(run_fresh, n, repeats),
+        "parse_and_score_fresh_outcomes": per_item_seconds(run_fresh, n, repeats, new_outcomes),
         "parse_only": per_item_seconds(run_parse, n, repeats),
         "reference_tag_regex": per_item_seconds(run_reference, n, repeats),
         "mean_chars": round(statistics.mean(len(t) for t in texts)),

@@ -304,8 +304,10 @@ def _weighted(
             total += v.score  # type: ignore[union-attr]
         else:
             bad += 1
-    extra = tuple(Verdict(-1, _COPY_TEXT.format(section), REPEATED_SECTION, 0.0, None) for _ in range(copies))
-    return _clamp(min(1.0, weight * total) - weight * penalty * bad), (*verdicts, *extra)  # type: ignore[arg-type]
+    out = tuple(verdicts)
+    if copies:
+        out += (Verdict(-1, _COPY_TEXT.format(section), REPEATED_SECTION, 0.0, None),) * copies
+    return _clamp(min(1.0, weight * total) - weight * penalty * bad), out  # type: ignore[return-value]
 
 
 def _clamp(value: float) -> float:
