@@ -12,7 +12,7 @@ from __future__ import annotations
 import importlib
 import json
 import pickle
-from dataclasses import replace
+from dataclasses import FrozenInstanceError, fields, replace
 from pathlib import Path
 
 import pytest
@@ -27,13 +27,16 @@ from service.vaora import (
     Reasoning,
     RewardBreakdown,
     RewardConfig,
+    SceneClaim,
+    Verdict,
     grammar,
     parse,
     score,
     score_reasoning,
 )
+from service.vaora.frozen import maker
 from service.vaora.honest import honest_completion
-from service.vaora.truth import read_truth, truth_of
+from service.vaora.truth import TrueObject, read_truth, truth_of
 from sim.labels import LABEL_CELLS
 from sim.outcome import Outcome, SimulationStatus
 
@@ -232,3 +235,25 @@ def test_an_outcome_built_from_lists_is_read_every_time() -> None:
     assert listed.derived is None
     del listed.objects[1:]  # it can change, so nothing derived from it may be kept
     assert score(PAPER[0], listed, 0.5) == reference_score(PAPER[0], listed, 0.5) != before
+
+
+# ---- objects built through the slots ------------------------------------------------------------------------
+
+@pytest.mark.parametrize("cls, values", [
+    (Line, (3, "text", None)),
+    (Verdict, (0, "a line", "matched", 0.25, 2)),
+    (SceneClaim, ("GREEN BALL", "LEFT", 71.0, 94.0, 24.0)),
+    (TrueObject, ("BLUE JAR", 1.0, 2.0, 3.0, "TOP", (0.0, 0.0, 4.0, 4.0))),
+])
+def test_a_made_object_is_the_dataclass_s_own(cls: type, values: tuple) -> None:
+    made, built = maker(cls)(*values), cls(*values)
+    assert type(made) is cls and made == built and hash(made) == hash(built) and repr(made) == repr(built)
+    with pytest.raises(FrozenInstanceError):
+        made.__setattr__(fields(cls)[0].name, values[0])
+
+
+def test_maker_refuses_what_it_would_build_wrong() -> None:
+    with pytest.raises(TypeError):
+        maker(RewardConfig)  # its __post_init__ checks the values
+    with pytest.raises(TypeError):
+        maker(int)

@@ -5,6 +5,7 @@ from __future__ import annotations
 import re
 from dataclasses import dataclass
 
+from service.vaora.frozen import maker
 from service.vaora.labels import normalize_label
 from sim.claims import BLOCK, COLLISION, ROTATION, SUPPORT, TEMPLATE_VERBS
 from sim.labels import WHOLE_SCENE
@@ -106,6 +107,10 @@ class PlacementClaim:
     reference: str
 
 
+# The fast paths build their claims through the slots (`service.vaora.frozen`).
+_scene, _collision, _placement = maker(SceneClaim), maker(CollisionClaim), maker(PlacementClaim)
+
+
 def tokens(line: str) -> list[str] | None:
     """Upper-case tokens of a line without bullets, brackets and trailing periods; None if too long."""
     if len(line) > MAX_LINE_CHARS:
@@ -192,7 +197,7 @@ def scene_claim(line: str) -> SceneClaim | None:
         name, label, x, y, size = m.groups()
         label = normalize_label(label)
         if label is not None and _plain(name) and " IS " not in f" {name} ":
-            return SceneClaim(name, label, float(x), float(y), float(size))
+            return _scene(name, label, float(x), float(y), float(size))
     # Every spelling ends in `size [d]`: without the word the token matcher cannot match (a cheap
     # exit for a flood of malformed lines, the slow path's worst case).
     return _scene_tokens(line) if "SIZE" in upper else None
@@ -248,15 +253,15 @@ def _red_fast(m: re.Match[str]) -> CollisionClaim | None:
     if direction is not None:
         if template != COLLISION or direction not in DIRECTIONS:
             return None
-        return CollisionClaim(ACTION_SUBJECT, target, COLLIDE, direction, None, float(x), float(y), verb)
+        return _collision(ACTION_SUBJECT, target, COLLIDE, direction, None, float(x), float(y), verb)
     if rotation is not None:
         turn = _ROTATION_WORDS.get(rotation)
         if template != ROTATION or turn is None:
             return None
-        return CollisionClaim(ACTION_SUBJECT, target, ROTATE, None, turn, float(x), float(y), verb)
+        return _collision(ACTION_SUBJECT, target, ROTATE, None, turn, float(x), float(y), verb)
     if template not in (BLOCK, SUPPORT):
         return None
-    return CollisionClaim(ACTION_SUBJECT, target, COLLIDE, None, None, float(x), float(y), verb)
+    return _collision(ACTION_SUBJECT, target, COLLIDE, None, None, float(x), float(y), verb)
 
 
 def _chain_fast(m: re.Match[str]) -> CollisionClaim | None:
@@ -266,12 +271,12 @@ def _chain_fast(m: re.Match[str]) -> CollisionClaim | None:
     if stopped is not None:
         if stopped not in _CHAIN_STOPS:
             return None
-        return CollisionClaim(CHAIN_SUBJECT, target, COLLIDE, None, None, float(x), float(y), f"BE {stopped}")
+        return _collision(CHAIN_SUBJECT, target, COLLIDE, None, None, float(x), float(y), f"BE {stopped}")
     turn = _ROTATION_WORDS.get(moved)
     if turn is not None:
-        return CollisionClaim(CHAIN_SUBJECT, target, ROTATE, None, turn, float(x), float(y), "MOVE")
+        return _collision(CHAIN_SUBJECT, target, ROTATE, None, turn, float(x), float(y), "MOVE")
     if moved in DIRECTIONS:
-        return CollisionClaim(CHAIN_SUBJECT, target, COLLIDE, moved, None, float(x), float(y), "MOVE")
+        return _collision(CHAIN_SUBJECT, target, COLLIDE, moved, None, float(x), float(y), "MOVE")
     return None
 
 
@@ -362,7 +367,7 @@ def placement_claim(line: str) -> PlacementClaim | None:
         subject, label, reference = m.groups()
         label = normalize_label(label)
         if subject in ACTION_NAMES and label is not None and _plain(reference):
-            return PlacementClaim(label, WHOLE_SCENE if reference in SCENE_NAMES else reference)
+            return _placement(label, WHOLE_SCENE if reference in SCENE_NAMES else reference)
     return _placement_tokens(line)
 
 

@@ -16,6 +16,7 @@ from service.vaora.config import (
     DEFAULT_CONFIG,
     RewardConfig,
 )
+from service.vaora.frozen import maker
 from service.vaora.grammar import CollisionClaim, PlacementClaim, SceneClaim
 
 # The output sections in the order the prompt demands: paper Appendix "Prompts", "OUTPUT FORMAT".
@@ -100,6 +101,9 @@ class Reasoning:
             line for lines in (self.scene, self.collisions, self.placements) for line in lines
             if line.claim is None
         )
+
+
+_line = maker(Line)
 
 
 def parse(completion: str, config: RewardConfig = DEFAULT_CONFIG) -> Reasoning:
@@ -248,7 +252,7 @@ def _lines(body: str | None, claim_of: object, limit: int | None = None) -> tupl
                 claim = claims[stripped]
             else:
                 claim = claims[stripped] = claim_of(stripped)  # type: ignore[operator]
-            append(Line(len(out), stripped[:MAX_LINE_TEXT], claim))
+            append(_line(len(out), stripped[:MAX_LINE_TEXT], claim))
     return tuple(out)
 
 

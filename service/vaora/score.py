@@ -32,6 +32,7 @@ from service.vaora.config import (
     SCENE_VALUE_MIN,
     RewardConfig,
 )
+from service.vaora.frozen import maker
 from service.vaora.grammar import CHAIN_SUBJECT, ROTATE, VERBS, CollisionClaim, PlacementClaim, SceneClaim
 from service.vaora.labels import soft
 from service.vaora.parse import Line, Reasoning, parse
@@ -41,6 +42,7 @@ from sim.claims import BLOCK, COLLISION, ROTATION
 from sim.labels import WHOLE_SCENE
 from sim.outcome import Outcome, SimulationStatus
 
+_verdict = maker(Verdict)
 # What an earlier copy of an answer section reads as in the details (it is one bad line).
 _COPY_TEXT = "an earlier <{}> block (only the last one is read)"
 
@@ -182,7 +184,7 @@ def _grounding(
         elif reason is None and taken.get(claim.name, 0) >= len(columns):  # type: ignore[union-attr, arg-type]
             reason = DUPLICATE
         if reason is not None:
-            verdicts.append(Verdict(line.index, line.text, reason, 0.0, None))
+            verdicts.append(_verdict(line.index, line.text, reason, 0.0, None))
             continue
         taken[claim.name] = taken.get(claim.name, 0) + 1  # type: ignore[union-attr]
         if len(columns) == 1:  # type: ignore[arg-type]
@@ -222,7 +224,7 @@ def _collision(
     for k, line in enumerate(lines):
         claim, reason = line.claim, reasons[k]
         if reason is not None:
-            verdicts.append(Verdict(line.index, line.text, reason, 0.0, None))
+            verdicts.append(_verdict(line.index, line.text, reason, 0.0, None))
             continue
         template = _template(claim)  # type: ignore[arg-type]
         best, best_score, same, true_template, fits = None, -1.0, False, False, False
@@ -243,7 +245,7 @@ def _collision(
                     best, best_score = j, c
         if best is not None:
             used.add(best)
-            verdicts.append(Verdict(line.index, line.text, MATCHED, best_score, best))
+            verdicts.append(_verdict(line.index, line.text, MATCHED, best_score, best))
             continue
         if fits:
             reason = DUPLICATE
@@ -257,7 +259,7 @@ def _collision(
             reason = NO_EVENT
         else:
             reason = WRONG_TARGET
-        verdicts.append(Verdict(line.index, line.text, reason, 0.0, None))
+        verdicts.append(_verdict(line.index, line.text, reason, 0.0, None))
     return _weighted(verdicts, config.w_collision, config.p_collision, copies, "causal_actions_answer")
 
 
@@ -281,11 +283,11 @@ def _placement(
         elif reason is None and truth.action is None:
             reason = NO_ACTION
         if reason is not None:
-            verdicts.append(Verdict(line.index, line.text, reason, 0.0, None))
+            verdicts.append(_verdict(line.index, line.text, reason, 0.0, None))
             continue
         j = None if claim.reference == WHOLE_SCENE else truth.reference(claim.reference)  # type: ignore[union-attr]
         s = soft(claim.label, truth.placement_label(j))  # type: ignore[union-attr, arg-type]
-        verdicts.append(Verdict(line.index, line.text, MATCHED, s, j))
+        verdicts.append(_verdict(line.index, line.text, MATCHED, s, j))
     r_p, out = _weighted(verdicts, config.w_placement, config.p_placement, copies, "placement_answer")
     return (0.0 if truth.action is None else r_p), out
 
@@ -318,7 +320,7 @@ def _scene_verdict(line: Line[SceneClaim], obj: TrueObject, j: int) -> Verdict:
     """A matched scene line: s = 1/2 soft(label, scene label) + 1/2 max(0, 1 - distance / (256 sqrt 3))."""
     s = 0.5 * soft(line.claim.label, obj.label) + 0.5 * max(  # type: ignore[union-attr]
         0.0, 1.0 - _scene_distance(line.claim, obj) / GROUNDING_NORM)  # type: ignore[arg-type]
-    return Verdict(line.index, line.text, MATCHED, s, j)
+    return _verdict(line.index, line.text, MATCHED, s, j)
 
 
 def _scene_distance(claim: SceneClaim, obj: TrueObject) -> float:

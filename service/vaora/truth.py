@@ -4,21 +4,18 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import NamedTuple
 
 from service.vaora.config import SCENE_VALUE_MAX, SCENE_VALUE_MIN
+from service.vaora.frozen import maker
 from sim.labels import relative_label, scene_label
 from sim.outcome import Outcome, SimulationStatus
 
 _ROTATION_SPELLINGS = {"COUNTERCLOCKWISE": "COUNTER-CLOCKWISE", "ANTICLOCKWISE": "COUNTER-CLOCKWISE"}
 
 
-class TrueObject(NamedTuple):
-    """A scene object as a scene line can state it: centre and size clipped into [0, 256].
-
-    TrueObject and TrueEvent are named tuples (immutable, and several times cheaper to build than a
-    frozen dataclass): an outcome from the simulator is usually scored once, so they are read per call.
-    """
+@dataclass(frozen=True, slots=True)
+class TrueObject:
+    """A scene object as a scene line can state it: centre and size clipped into [0, 256]."""
 
     name: str
     x: float
@@ -28,7 +25,8 @@ class TrueObject(NamedTuple):
     bbox: tuple[float, float, float, float]
 
 
-class TrueEvent(NamedTuple):
+@dataclass(frozen=True, slots=True)
+class TrueEvent:
     """An event as a causal line can state it: contact point clipped into [0, 256]^2.
 
     Attributes:
@@ -81,6 +79,9 @@ class Truth:
         return relative_label(*self.action, self.objects[reference].bbox)
 
 
+_true_object, _true_event = maker(TrueObject), maker(TrueEvent)
+
+
 def clip(value: float) -> float:
     """A true value as a claim can state it: clipped into [0, 256], the range scene numbers may take."""
     return SCENE_VALUE_MIN if value < SCENE_VALUE_MIN else (SCENE_VALUE_MAX if value > SCENE_VALUE_MAX else value)
@@ -125,14 +126,14 @@ def read_truth(outcome: Outcome) -> Truth:
         x0, y0, x1, y1 = o.bbox
         total += o.x + o.y + o.size + x0 + y0 + x1 + y1
         name = norm_name(o.name)
-        objects.append(TrueObject(name, clip(o.x), clip(o.y), clip(o.size), scene_label(o.x, o.y), o.bbox))
+        objects.append(_true_object(name, clip(o.x), clip(o.y), clip(o.size), scene_label(o.x, o.y), o.bbox))
         by_name.setdefault(name, []).append(k)
     events = []
     for e in outcome.events:
         total += e.point[0] + e.point[1]
         families, dirs = e.truth(outcome.env)
         rotation = None if e.rotation is None else e.rotation.strip().upper()
-        events.append(TrueEvent(e.subject.upper(), norm_name(e.target), (clip(e.point[0]), clip(e.point[1])),
+        events.append(_true_event(e.subject.upper(), norm_name(e.target), (clip(e.point[0]), clip(e.point[1])),
                                 families, dirs, _ROTATION_SPELLINGS.get(rotation, rotation)))  # type: ignore[arg-type]
     action = outcome.action
     if action is not None:
