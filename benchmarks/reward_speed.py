@@ -16,9 +16,10 @@ completions/s/core.
 subprocesses so both see the same machine load, and reports the ratios of CPU-time rates (this tree
 over REV, at the min of the repeats). The default is c61ec00, the last vaora-reward/1.0 code.
 
-It also times 1 MB completions (the default cap): the paper's trace with 1 MB of reasoning, and 1 MB
-of malformed scene lines (every line goes the slow way through the tokenizer), min of the repeats,
-wall and CPU ms.
+It also times 1 MB completions (the default cap), min of the repeats, wall and CPU ms: the paper's
+trace with 1 MB of reasoning; 1 MB of one malformed scene line repeated; and 1 MB of distinct
+malformed scene lines that each go the slow way through the token matcher to their end (the worst
+case we know).
 """
 
 from __future__ import annotations
@@ -51,6 +52,8 @@ _TAG = re.compile(r"</?[a-z_]+>")
 _SCENE_LABEL = re.compile(r"is at \[[A-Za-z-]+\]")
 ONE_MB = 1_000_000
 _HOSTILE_LINE = "[A B C D E F G H I J K L] is at [TOP TOP TOP] [1, 1, 1, 1]\n"
+# Each line different and nearly a scene line, so it is read to its end by the token matcher.
+_DISTINCT_LINE = "[A B C D E F G H I J K] is at [TOP] [{}, 1] with size [1] [2]\n"
 
 
 def completions(n: int, rng: random.Random) -> list[tuple[str, dict[str, Any]]]:
@@ -85,8 +88,11 @@ def long_completions() -> dict[str, tuple[str, dict[str, Any]]]:
     outcome = json.loads((TRACES / "phyre_outcome.json").read_text())
     reasoning = "the ball rolls to the right. " * ((ONE_MB - len(text)) // 29)
     hostile = "<scene_answer>\n" + _HOSTILE_LINE * ((ONE_MB - 40) // len(_HOSTILE_LINE)) + "</scene_answer>"
+    distinct = "".join(_DISTINCT_LINE.format(k) for k in range(ONE_MB // len(_DISTINCT_LINE)))
+    distinct = "<scene_answer>\n" + distinct[: distinct.rindex("\n", 0, ONE_MB - 40) + 1] + "</scene_answer>"
     return {"reasoning_1mb": (text.replace("<scene_reasoning>", "<scene_reasoning>" + reasoning), outcome),
-            "hostile_scene_lines_1mb": (hostile, outcome)}
+            "hostile_scene_lines_1mb": (hostile, outcome),
+            "distinct_malformed_scene_lines_1mb": (distinct, outcome)}
 
 
 def per_item_seconds(fn: Callable[[], None], n: int, repeats: int,

@@ -19,11 +19,14 @@ def maker(cls: type[T]) -> Callable[..., T]:
     score. The function is generated once per class, as `dataclasses` generates `__init__`.
 
     Raises:
-        TypeError: `cls` is not a slotted dataclass, or it has a `__post_init__` this would skip.
+        TypeError: `cls` is not a slotted dataclass, it has a `__post_init__` this would skip, or a
+            field is named `self`, `new`, `cls` or `set_*`.
     """
     if not dataclasses.is_dataclass(cls) or "__slots__" not in cls.__dict__ or hasattr(cls, "__post_init__"):
         raise TypeError(f"{cls.__name__} is not a slotted dataclass without __post_init__")
     names = [f.name for f in dataclasses.fields(cls)]
+    if {"self", "new", "cls"} & set(names) or any(name.startswith("set_") for name in names):
+        raise TypeError(f"{cls.__name__} has a field named like the generated code's own names")
     scope: dict[str, Any] = {"new": object.__new__, "cls": cls}
     scope.update({f"set_{name}": cls.__dict__[name].__set__ for name in names})
     source = "\n".join([f"def make({', '.join(names)}):", "    self = new(cls)",

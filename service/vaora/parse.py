@@ -103,7 +103,7 @@ class Reasoning:
         )
 
 
-_line = maker(Line)
+_line = maker(Line)  # one per answer line: built through the slots (`service.vaora.frozen`)
 
 
 def parse(completion: str, config: RewardConfig = DEFAULT_CONFIG) -> Reasoning:

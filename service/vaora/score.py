@@ -42,7 +42,7 @@ from sim.claims import BLOCK, COLLISION, ROTATION
 from sim.labels import WHOLE_SCENE
 from sim.outcome import Outcome, SimulationStatus
 
-_verdict = maker(Verdict)
+_verdict = maker(Verdict)  # one per answer line: built through the slots (`service.vaora.frozen`)
 # What an earlier copy of an answer section reads as in the details (it is one bad line).
 _COPY_TEXT = "an earlier <{}> block (only the last one is read)"
 
