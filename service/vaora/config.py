@@ -23,7 +23,7 @@ SCENE_VALUE_MAX = 256.0  # paper Appendix "Qualitative Results", Virtual-Tool tr
 GROUNDING_NORM = 256.0 * math.sqrt(3.0)  # paper eq. (3): sqrt(3) over (x, y, size) in [0, 1]
 CONTACT_NORM = 256.0 * math.sqrt(2.0)  # paper eq. (4): sqrt(2) over (cx, cy) in [0, 1]
 # Long chain-of-thought models write 32k-token answers (100k+ characters); parsing is linear, so the
-# cap only bounds hostile input: 1 MB is parsed in tens of milliseconds (docs/reward.md).
+# cap only bounds hostile input: the worst 1 MB we know is scored in under half a second (docs/reward.md).
 MAX_COMPLETION_CHARS = 1_000_000  # docs/reward.md "Long completions"
 
 
