@@ -16,6 +16,7 @@ from service.vaora.config import (
     DEFAULT_CONFIG,
     RewardConfig,
 )
+from service.vaora.frozen import maker
 from service.vaora.grammar import CollisionClaim, PlacementClaim, SceneClaim
 
 # The output sections in the order the prompt demands: paper Appendix "Prompts", "OUTPUT FORMAT".
@@ -37,6 +38,8 @@ _TAG = re.compile(r"<[ \t]{0,8}(/?)[ \t]{0,8}([A-Za-z_][A-Za-z0-9_]{0,39})[ \t]{
 _KNOWN = frozenset((*SECTIONS, THINK))
 # Any other tag (unpadded) makes the format wrong; looked for only when the sections are in order.
 _ANY_TAG = re.compile(r"</?[A-Za-z_][A-Za-z0-9_]{0,39}>")
+# What follows each `<` of the prompt's exact layout: the seven sections' tags, in order (`_sections`).
+_HEADS = tuple(head for name in SECTIONS for head in (f"{name}>", f"/{name}>"))
 # Characters tolerated between sections besides whitespace: quotes and code fences around the whole
 # answer (the paper's Virtual-Tool trace, Appendix "Qualitative Results", ends in a stray `"`).
 _STRAY = frozenset(" \t\r\n\f\v\"'`")
@@ -100,6 +103,9 @@ class Reasoning:
         )
 
 
+_line = maker(Line)  # one per answer line: built through the slots (`service.vaora.frozen`)
+
+
 def parse(completion: str, config: RewardConfig = DEFAULT_CONFIG) -> Reasoning:
     """Parse a completion into a Reasoning. Total: never raises, linear in the (capped) input.
 
@@ -117,23 +123,17 @@ def parse(completion: str, config: RewardConfig = DEFAULT_CONFIG) -> Reasoning:
     truncated = len(text) > config.max_completion_chars
     if truncated:
         text = text[-config.max_completion_chars:]
-    tags = _tags(text)
-    blocks = _blocks(tags)
-
-    def last(name: str) -> str | None:
-        found = blocks.get(name)
-        return None if not found else text[found[0][0]:found[0][1]]
-
-    action, action_error = _action(last("action"))
+    bodies, extra, format_ok = _sections(text)
+    action, action_error = _action(bodies.get("action"))
     return Reasoning(
-        scene=_lines(last("scene_answer"), grammar.scene_claim),
-        collisions=_lines(last("causal_actions_answer"), grammar.collision_claim, config.max_collision_lines),
-        placements=_lines(last("placement_answer"), grammar.placement_claim, config.max_placement_lines),
+        scene=_lines(bodies.get("scene_answer"), grammar.scene_claim),
+        collisions=_lines(bodies.get("causal_actions_answer"), grammar.collision_claim, config.max_collision_lines),
+        placements=_lines(bodies.get("placement_answer"), grammar.placement_claim, config.max_placement_lines),
         action=action,
         action_error=action_error,
-        format_ok=not truncated and _format_ok(text, tags),
+        format_ok=not truncated and format_ok,
         truncated=truncated,
-        extra_blocks=tuple(max(0, len(blocks.get(name, ())) - 1) for name in ANSWER_SECTIONS),  # type: ignore[arg-type]
+        extra_blocks=extra,
     )
 
 
@@ -149,10 +149,29 @@ def parse_action(completion: str, config: RewardConfig = DEFAULT_CONFIG) -> tupl
         and the gate p is 0 so there is nothing worth simulating.
     """
     text = completion if isinstance(completion, str) else ""
-    text = text[-config.max_completion_chars:]
-    found = _blocks(_tags(text)).get("action")
-    action, error = _action(None if not found else text[found[0][0]:found[0][1]])
+    action, error = _action(_sections(text[-config.max_completion_chars:])[0].get("action"))
     return action if error is None else None
+
+
+def _sections(text: str) -> tuple[dict[str, str], tuple[int, int, int], bool]:
+    """The body of each section's scored (last) block, the extra blocks of the three answer sections,
+    and whether the format is the prompt's (`_format_ok`).
+
+    Fast path: a text with exactly fourteen `<` that are the plain section tags in order is the
+    prompt's layout; its blocks are the pieces between them, each section once (what `_tags` and
+    `_blocks` find there too), and its format is right when the gaps around the blocks are blank.
+    """
+    if text.count("<") == len(_HEADS):
+        parts = text.split("<")
+        if all(map(str.startswith, parts[1:], _HEADS)):
+            bodies = {name: parts[2 * k + 1][len(name) + 1:] for k, name in enumerate(SECTIONS)}
+            gaps = (parts[0], *(parts[2 * k + 2][len(name) + 2:] for k, name in enumerate(SECTIONS)))
+            return bodies, (0, 0, 0), all(map(_STRAY.issuperset, gaps))
+    tags = _tags(text)
+    blocks = _blocks(tags)
+    bodies = {name: text[found[0][0]:found[0][1]] for name, found in blocks.items()}
+    extra = tuple(max(0, len(blocks.get(name, ())) - 1) for name in ANSWER_SECTIONS)
+    return bodies, extra, _format_ok(text, tags)  # type: ignore[return-value]
 
 
 def _tags(text: str) -> list[tuple[int, int, bool, str]]:
@@ -216,17 +235,24 @@ def _lines(body: str | None, claim_of: object, limit: int | None = None) -> tupl
     """Non-blank lines of a block, each parsed by `claim_of` (a grammar function).
 
     Lines past the section's `limit` are kept unparsed (claim None): they are `over_limit` whatever
-    they say, so reading them would only cost time.
+    they say, so reading them would only cost time. A claim is a pure function of its line's text, so
+    a repeated line shares the first one's.
     """
     if body is None:
         return ()
     out: list[Line] = []
     append = out.append
+    claims: dict[str, object] = {}  # a line repeated in the block is parsed once: a flood costs its Lines
     for raw in body.splitlines():
         stripped = raw.strip()
         if stripped:
-            claim = None if limit is not None and len(out) >= limit else claim_of(stripped)  # type: ignore[operator]
-            append(Line(len(out), stripped[:MAX_LINE_TEXT], claim))
+            if limit is not None and len(out) >= limit:
+                claim = None
+            elif stripped in claims:
+                claim = claims[stripped]
+            else:
+                claim = claims[stripped] = claim_of(stripped)  # type: ignore[operator]
+            append(_line(len(out), stripped[:MAX_LINE_TEXT], claim))
     return tuple(out)
 
 

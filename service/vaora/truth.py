@@ -6,6 +6,7 @@ import math
 from dataclasses import dataclass
 
 from service.vaora.config import SCENE_VALUE_MAX, SCENE_VALUE_MIN
+from service.vaora.frozen import maker
 from sim.labels import relative_label, scene_label
 from sim.outcome import Outcome, SimulationStatus
 
@@ -78,6 +79,9 @@ class Truth:
         return relative_label(*self.action, self.objects[reference].bbox)
 
 
+_true_object, _true_event = maker(TrueObject), maker(TrueEvent)
+
+
 def clip(value: float) -> float:
     """A true value as a claim can state it: clipped into [0, 256], the range scene numbers may take."""
     return SCENE_VALUE_MIN if value < SCENE_VALUE_MIN else (SCENE_VALUE_MAX if value > SCENE_VALUE_MAX else value)
@@ -91,8 +95,26 @@ def norm_name(name: str) -> str:
     return upper
 
 
+def truth_of(outcome: Outcome) -> Truth:
+    """The Truth of an outcome, read once per Outcome object and kept with it (`Outcome.derived`).
+
+    An Outcome is frozen; one whose objects or events are not tuples (a caller's, built by hand from
+    lists) could still change, so its truth is read afresh each time.
+
+    Raises:
+        ValueError: a coordinate of an object, event or the action is not finite (every time).
+    """
+    truth = outcome.derived
+    if type(truth) is Truth:
+        return truth
+    truth = read_truth(outcome)
+    if type(outcome.objects) is tuple and type(outcome.events) is tuple:
+        object.__setattr__(outcome, "derived", truth)
+    return truth
+
+
 def read_truth(outcome: Outcome) -> Truth:
-    """The Truth of an outcome.
+    """The Truth of an outcome, read from it (`truth_of` reads it once per outcome).
 
     Raises:
         ValueError: a coordinate of an object, event or the action is not finite.
@@ -104,14 +126,14 @@ def read_truth(outcome: Outcome) -> Truth:
         x0, y0, x1, y1 = o.bbox
         total += o.x + o.y + o.size + x0 + y0 + x1 + y1
         name = norm_name(o.name)
-        objects.append(TrueObject(name, clip(o.x), clip(o.y), clip(o.size), scene_label(o.x, o.y), o.bbox))
+        objects.append(_true_object(name, clip(o.x), clip(o.y), clip(o.size), scene_label(o.x, o.y), o.bbox))
         by_name.setdefault(name, []).append(k)
     events = []
     for e in outcome.events:
         total += e.point[0] + e.point[1]
         families, dirs = e.truth(outcome.env)
         rotation = None if e.rotation is None else e.rotation.strip().upper()
-        events.append(TrueEvent(e.subject.upper(), norm_name(e.target), (clip(e.point[0]), clip(e.point[1])),
+        events.append(_true_event(e.subject.upper(), norm_name(e.target), (clip(e.point[0]), clip(e.point[1])),
                                 families, dirs, _ROTATION_SPELLINGS.get(rotation, rotation)))  # type: ignore[arg-type]
     action = outcome.action
     if action is not None:
