@@ -2,8 +2,8 @@
 
 `p_success(task_id, actions, action_space, block)` is the one interface the service uses (the Monte-Carlo
 expert, `expert.mc.MonteCarloExpert`, has the same): actions in either PHYRE action space, validity
-decided here once, and with `block` every action scored in a fixed-shape batch so that its p never
-depends on what it was batched with.
+decided here once, and each p a function of (task, action) alone, never of what it was batched with
+(`expert.fast` scores in padded passes).
 """
 
 from __future__ import annotations
@@ -15,6 +15,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from expert.fast import in_passes, pixel_logits
 from expert.model import ExpertNet, SceneFeatures, load_checkpoint, observation
 from expert.validity import valid_mask
 from sim.errors import BadActionError
@@ -23,7 +24,6 @@ from sim.phyre.tasks import load_scene
 
 WEIGHTS_DIR = Path(__file__).parent / "weights"
 SPLITS = ("full", "cross1", "cross2", "cross3")  # the shipped checkpoints (paper: full and three splits)
-SCORE_BATCH = 16_384  # actions per forward pass
 FEATURE_CACHE_SIZE = 512  # encoded scenes kept per Expert (LRU); ~100 KB each
 ENVS = ("phyre",)  # the environments the shipped experts are trained on
 # `normalized`: PHYRE's [0, 1]^3; `pixel`: the prompt's [x, y, r] in image pixels (y down, r in 2..32).
@@ -69,33 +69,27 @@ class Expert:
             self._features.popitem(last=False)
         return feats
 
-    @torch.no_grad()
+    @torch.inference_mode()
     def p_success(
         self, task_id: str, actions: np.ndarray, action_space: str = "normalized", block: int | None = None
     ) -> np.ndarray:
         """Success probabilities (N, float64) of N x 3 actions; INVALID actions get 0.0.
 
         INVALID = out of range, ball outside the scene, or ball occluding a body (the simulator's
-        rules, `expert.validity`). With `block`, the valid actions are scored in batches of exactly
-        `block` rows (the last padded with copies of its first row): torch gives row-independent results
-        for a fixed shape, not across shapes, so each p is then bitwise the same however the actions
-        were grouped. Unknown task ids raise `sim.errors.UnknownTaskError`; an unknown action space
-        `sim.errors.BadActionError`.
+        rules, `expert.validity`). Each p is bitwise the same however the actions are grouped or
+        ordered (`expert.fast.in_passes`); `block` is accepted for callers written when that needed
+        fixed-size batches, and changes nothing. Unknown task ids raise `sim.errors.UnknownTaskError`;
+        an unknown action space `sim.errors.BadActionError`.
         """
         actions = normalized_actions(actions, action_space)
         out = np.zeros(len(actions), dtype=np.float64)
-        valid = np.flatnonzero(valid_mask(load_scene(task_id), np.nan_to_num(actions, nan=-1.0)))
-        if not len(valid):
+        valid = valid_mask(load_scene(task_id), np.nan_to_num(actions, nan=-1.0))
+        if not valid.any():
             return out
         feats = self.features(task_id)
-        step = block or SCORE_BATCH
-        for start in range(0, len(valid), step):
-            rows = valid[start:start + step]
-            chosen = actions[rows]
-            if block:
-                chosen = np.concatenate([chosen, np.repeat(chosen[:1], block - len(chosen), axis=0)])
-            logits = self.model.score(feats, torch.from_numpy(chosen).float().to(self.device)[None])[0]
-            out[rows] = torch.sigmoid(logits + self.logit_offset).double().cpu().numpy()[:len(rows)]
+        chosen = torch.from_numpy(actions[valid]).float().to(self.device)
+        p = in_passes(chosen, lambda part: torch.sigmoid(pixel_logits(self.model, feats, part) + self.logit_offset))
+        out[valid] = p.double().cpu().numpy()
         return out
 
 

@@ -15,6 +15,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from expert.fast import ObjectScene, in_passes, object_logits, object_scene, pixel_logits
 from expert.model import ExpertNet, ModelConfig, SceneFeatures, observation
 from expert.objects import SceneArrays, scene_arrays
 from expert.objnet import ObjectConfig, ObjectNet
@@ -22,7 +23,6 @@ from expert.validity import valid_mask
 from sim.phyre.tasks import TEMPLATES, load_scene
 
 KIND = "stacked-objects"
-SCORE_BATCH = 4096  # actions per forward pass (keeps the per-body tensors in cache)
 FEATURE_CACHE_SIZE = 512
 
 
@@ -63,40 +63,35 @@ class StackedExpert:
         self._features: OrderedDict[str, tuple] = OrderedDict()
 
     @torch.no_grad()
-    def features(self, task_id: str) -> tuple[SceneFeatures, SceneArrays, torch.Tensor, torch.Tensor]:
-        """Encoded scene, object arrays and embedding ids of a task (LRU-cached)."""
+    def features(self, task_id: str) -> tuple[SceneFeatures, ObjectScene]:
+        """Encoded scene and the object network's per-scene part of a task (LRU-cached)."""
         if task_id in self._features:
             self._features.move_to_end(task_id)
             return self._features[task_id]
         scene = load_scene(task_id)
         enc = self.base.encode(torch.from_numpy(observation(scene))[None].to(self.device))
         arrays = SceneArrays.stack([scene_arrays(scene)]).index(torch.tensor([0]))
-        item = (enc, arrays, torch.tensor([self.vocab.template(task_id)]), torch.tensor([self.vocab.task(task_id)]))
+        item = (enc, object_scene(self.net, arrays, self.vocab.template(task_id), self.vocab.task(task_id)))
         self._features[task_id] = item
         if len(self._features) > FEATURE_CACHE_SIZE:
             self._features.popitem(last=False)
         return item
 
-    @torch.no_grad()
+    def _logits(self, item: tuple[SceneFeatures, ObjectScene], actions: torch.Tensor) -> torch.Tensor:
+        enc, objects = item
+        return object_logits(self.net, objects, actions, pixel_logits(self.base, enc, actions) + self.base_offset)
+
+    @torch.inference_mode()
     def logits(self, task_id: str, actions: np.ndarray, block: int | None = None) -> torch.Tensor:
-        """Calibrated logits of valid actions (no validity check).
+        """Calibrated logits of valid actions (no validity check); bitwise the same however grouped.
 
-        With `block`, rows are scored in batches of exactly `block` (the last padded with copies of its
-        first row), so each logit is bitwise the same however the actions were grouped.
+        `block` is accepted and changes nothing (as in `p_success`).
         """
-        enc, arrays, template, task = self.features(task_id)
+        item = self.features(task_id)
         chosen = torch.from_numpy(np.asarray(actions, dtype=np.float32).reshape(-1, 3))
-        step = block or SCORE_BATCH
-        out = []
-        for i in range(0, len(chosen), step):
-            part = chosen[i:i + step]
-            n = len(part)
-            if block and n < block:
-                part = torch.cat([part, part[:1].repeat(block - n, 1)])
-            z = base_logits(self.base, self.base_offset, enc, part)
-            out.append(self.net(arrays, template, task, part[None], z[None])[0][:n])
-        return torch.cat(out) if out else torch.zeros(0)
+        return in_passes(chosen, lambda part: self._logits(item, part))
 
+    @torch.inference_mode()
     def p_success(
         self, task_id: str, actions: np.ndarray, action_space: str = "normalized", block: int | None = None
     ) -> np.ndarray:
@@ -107,7 +102,9 @@ class StackedExpert:
         out = np.zeros(len(actions), dtype=np.float64)
         valid = valid_mask(load_scene(task_id), np.nan_to_num(actions, nan=-1.0))
         if valid.any():
-            out[valid] = torch.sigmoid(self.logits(task_id, actions[valid], block)).double().numpy()
+            item = self.features(task_id)
+            chosen = torch.from_numpy(actions[valid]).float()
+            out[valid] = in_passes(chosen, lambda part: torch.sigmoid(self._logits(item, part))).double().numpy()
         return out
 
 

@@ -1,0 +1,102 @@
+"""Scoring many actions of one scene: the trained networks' forward passes, without the repeated work.
+
+The networks (`expert.model.ExpertNet`, `expert.objnet.ObjectNet`) are written for training on
+batches of many scenes. Scoring one task's actions, three things there cost more than the networks'
+own arithmetic: the padding of every action to `NEAREST` bodies (most scenes have fewer), the
+per-action product of each body's token with the first body layer (it depends on the body only),
+and copying grid-sampled features into the head's layout. Here the same operations run in the
+same order on the same values, so the logits are those of the training-time forward passes
+(`tests/test_expert_fast.py` compares them), only cheaper.
+
+Every pass scores a multiple of `ROWS` actions (the last one padded with copies of its first row):
+each action's result then never depends on which other actions were scored with it, or where it
+was in the call (torch's CPU kernels give row-independent results once the row count is a
+multiple of their vector width and past their small-matrix paths).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import torch
+import torch.nn.functional as F
+
+from expert.model import ExpertNet, SceneFeatures, action_features, sample_points
+from expert.objects import FAR, SceneArrays, fourier, relations
+from expert.objnet import FIRST_HIT, NEAREST, SURFACE, ObjectNet, action_fourier
+
+ROWS = 64  # actions per pass are a multiple of this (AVX-512 holds 16 floats; MKL's small-M paths end below 16)
+CHUNK = 4096  # actions per pass at most (a multiple of ROWS; keeps the per-body tensors in cache)
+
+
+def in_passes(actions: torch.Tensor, score: Callable[[torch.Tensor], torch.Tensor]) -> torch.Tensor:
+    """`score` over passes of at most CHUNK rows, each a multiple of ROWS (padded), for A x 3 actions."""
+    out = []
+    for start in range(0, len(actions), CHUNK):
+        part = actions[start:start + CHUNK]
+        n = len(part)
+        pad = -n % ROWS
+        if pad:
+            part = torch.cat([part, part[:1].expand(pad, -1)])
+        out.append(score(part)[:n])
+    return torch.cat(out) if out else actions.new_zeros(0)
+
+
+def pixel_logits(net: ExpertNet, features: SceneFeatures, actions: torch.Tensor) -> torch.Tensor:
+    """`net.score` of A x 3 actions against one encoded scene (logits, A).
+
+    Each action is its own grid-sample batch (the scene's maps expanded, not copied), so the
+    sampled features come out action-major, already in the head's input order.
+    """
+    a = len(actions)
+    grid = sample_points(actions)[:, :, None]  # A x 5 x 1 x 2
+    fine = F.grid_sample(features.fine.expand(a, -1, -1, -1), grid, align_corners=False)  # A x C x 5 x 1
+    coarse = F.grid_sample(features.coarse.expand(a, -1, -1, -1), grid, align_corners=False)
+    hidden = net.head_in(torch.cat([fine.reshape(a, -1), coarse.reshape(a, -1), action_features(actions)], 1))
+    hidden = hidden * (1 + features.gamma) + features.beta
+    return net.head(hidden)[:, 0]
+
+
+@dataclass(frozen=True, slots=True)
+class ObjectScene:
+    """What the object network computes once per scene."""
+
+    arrays: SceneArrays  # one scene (leading dim 1), trimmed to its bodies
+    token_in: torch.Tensor  # bodies x hidden: the first body layer's token part, per body
+    embedding: torch.Tensor  # 1 x 2e: template and task embeddings
+    embedding_in: torch.Tensor  # 1 x hidden: the first body layer's embedding part
+
+
+def object_scene(net: ObjectNet, arrays: SceneArrays, template: int, task: int) -> ObjectScene:
+    """The per-scene part of `ObjectNet.forward` for one scene (`SceneArrays` with leading dim 1)."""
+    embedding = torch.cat([net.template_embed(torch.tensor([template])), net.task_embed(torch.tensor([task]))], -1)
+    tokens = arrays.token[0]
+    padded = torch.cat([tokens, tokens[:1].expand(-tokens.shape[0] % ROWS, -1)])  # same kernel as per action
+    return ObjectScene(arrays, net.body_tok(padded)[:len(tokens)], embedding, net.body_emb(embedding))
+
+
+def object_logits(net: ObjectNet, scene: ObjectScene, actions: torch.Tensor, base: torch.Tensor) -> torch.Tensor:
+    """`ObjectNet.forward` of A x 3 actions against one scene, `base` (A) the pixel model's logits.
+
+    Only the scene's real bodies are kept per action (up to NEAREST): `forward`'s padding rows are
+    zeros times the mask, which add nothing to its sums and never win its max.
+    """
+    arrays = scene.arrays
+    rel = relations(arrays, actions[None])[0]  # A x B x BASIC_DIM
+    a, b, _ = rel.shape
+    key = rel[..., SURFACE].clamp(-1, FAR) - 10 * rel[..., FIRST_HIT]
+    rank = torch.arange(b)
+    key = key.masked_fill(rank == arrays.goal[0, 0], -30.0).masked_fill(rank == arrays.goal[0, 1], -20.0)
+    k = min(NEAREST, b)
+    order = key.topk(k, dim=-1, largest=False).indices  # A x k
+    rel = fourier(rel.gather(1, order[..., None].expand(a, k, rel.shape[-1])))
+    x = net.body_rel(rel) + scene.token_in[order] + scene.embedding_in
+    per_body = net.body(x)  # A x k x h
+    at_goal = per_body[:, :2]  # slots 0 and 1 are the goal bodies; `forward` pads a missing one with zeros
+    if k < 2:
+        at_goal = torch.cat([at_goal, per_body.new_zeros(a, 2 - k, per_body.shape[-1])], 1)
+    feats = [per_body.sum(1), per_body.amax(1), at_goal.flatten(1),
+             (per_body * rel[..., FIRST_HIT:FIRST_HIT + 1]).sum(1), action_fourier(actions),
+             scene.embedding.expand(a, -1), base[:, None] / 4]
+    return base + net.head(torch.cat(feats, -1))[:, 0]
