@@ -31,36 +31,63 @@ def quantised_balls(actions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return balls, in_range & in_scene
 
 
-def _segment_distance(px: np.ndarray, py: np.ndarray, a: tuple[float, float], b: tuple[float, float]) -> np.ndarray:
-    dx, dy = b[0] - a[0], b[1] - a[1]
+def _polygon_hit(x: np.ndarray, y: np.ndarray, r: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Where a ball lies inside a polygon (edges a -> b) or closer than its radius to an edge.
+
+    `sim.phyre.actions.occluded_body`'s arithmetic, for all edges at once (balls x edges).
+    """
+    ax, ay, bx, by = a[:, 0], a[:, 1], b[:, 0], b[:, 1]
+    x, y = x[:, None], y[:, None]
+    inside = np.all((bx - ax) * (y - ay) - (by - ay) * (x - ax) >= 0, axis=1)
+    dx, dy = bx - ax, by - ay
     length2 = dx * dx + dy * dy
-    if length2 == 0:
-        t = np.zeros_like(px)
-    else:
-        t = np.clip(((px - a[0]) * dx + (py - a[1]) * dy) / length2, 0.0, 1.0)
-    return np.hypot(px - (a[0] + t * dx), py - (a[1] + t * dy))
+    t = np.divide((x - ax) * dx + (y - ay) * dy, length2, out=np.zeros((len(x), len(ax))), where=length2 != 0)
+    t = np.clip(t, 0.0, 1.0)
+    distance = np.hypot(x - (ax + t * dx), y - (ay + t * dy)).min(axis=1)
+    return inside | (distance + OCCLUSION_EPS < r)
+
+
+class _Balls:
+    """Balls sorted by centre x, to find by bisection the few that can reach a shape's bounding box."""
+
+    def __init__(self, x: np.ndarray, y: np.ndarray, r: np.ndarray) -> None:
+        self.order = np.argsort(x, kind="stable")
+        self.x_sorted = x[self.order]
+        self.x, self.y, self.r = x, y, r
+
+    def near(self, x0: float, y0: float, x1: float, y1: float, extra: float = 0.0) -> np.ndarray:
+        """Indices of the balls that come within 1 px (+ `extra`) of the box (x0, y0, x1, y1)."""
+        reach = MAX_RADIUS + 1 + extra
+        lo, hi = np.searchsorted(self.x_sorted, [x0 - reach, x1 + reach])
+        rows = self.order[lo:hi + np.searchsorted(self.x_sorted[hi:], x1 + reach, side="right")]
+        x, y, reach = self.x[rows], self.y[rows], self.r[rows] + 1 + extra
+        return rows[(x + reach >= x0) & (x - reach <= x1) & (y + reach >= y0) & (y - reach <= y1)]
 
 
 def occluded_mask(scene: Scene, balls: np.ndarray) -> np.ndarray:
-    """True where a ball occludes some scene body, walls included (`sim.phyre.actions.occluded_body`)."""
+    """True where a ball occludes some scene body, walls included (`sim.phyre.actions.occluded_body`).
+
+    Each shape is tested, with the simulator's arithmetic, only against the balls that come within
+    1 px of its bounding box: any other ball is farther than its radius from the shape and not
+    inside it. A flat polygon (no area) is tested against every ball.
+    """
     x = balls[:, 0].astype(np.float64)
     y = balls[:, 1].astype(np.float64)
     r = balls[:, 2].astype(np.float64)
     hit = np.zeros(len(balls), dtype=bool)
+    index = _Balls(x, y, r)
     for body in scene.bodies:
         px, py = body.position
         for shape, verts in zip(body.shapes, body.world_vertices(), strict=True):
             if isinstance(shape, Circle):
-                hit |= np.hypot(x - px, y - py) + OCCLUSION_EPS < r + shape.radius
+                near = index.near(px, py, px, py, shape.radius)
+                hit[near] |= np.hypot(x[near] - px, y[near] - py) + OCCLUSION_EPS < r[near] + shape.radius
                 continue
-            n = len(verts)
-            inside = np.ones(len(balls), dtype=bool)
-            distance = np.full(len(balls), np.inf)
-            for i in range(n):
-                (ax, ay), (bx, by) = verts[i], verts[(i + 1) % n]
-                inside &= (bx - ax) * (y - ay) - (by - ay) * (x - ax) >= 0
-                distance = np.minimum(distance, _segment_distance(x, y, (ax, ay), (bx, by)))
-            hit |= inside | (distance + OCCLUSION_EPS < r)
+            a = np.asarray(verts, dtype=np.float64)
+            b = np.concatenate([a[1:], a[:1]])
+            flat = np.sum(a[:, 0] * b[:, 1] - b[:, 0] * a[:, 1]) == 0
+            near = np.arange(len(balls)) if flat else index.near(*a.min(axis=0), *a.max(axis=0))
+            hit[near] |= _polygon_hit(x[near], y[near], r[near], a, b)
     return hit
 
 
