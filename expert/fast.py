@@ -46,16 +46,17 @@ def in_passes(actions: torch.Tensor, score: Callable[[torch.Tensor], torch.Tenso
 def pixel_logits(net: ExpertNet, features: SceneFeatures, actions: torch.Tensor) -> torch.Tensor:
     """`net.score` of A x 3 actions against one encoded scene (logits, A).
 
-    Each action is its own grid-sample batch (the scene's maps expanded, not copied), so the
-    sampled features come out action-major, already in the head's input order.
+    The points are sampled as a 5 x A grid, so the sampled features come out as the rows of the
+    head's input transposed (channel, point) x action, and the head's first layer is that same
+    product computed as W x^T (which MKL rounds exactly as x W^T): no copy into the head's layout.
     """
     a = len(actions)
-    grid = sample_points(actions)[:, :, None]  # A x 5 x 1 x 2
-    fine = F.grid_sample(features.fine.expand(a, -1, -1, -1), grid, align_corners=False)  # A x C x 5 x 1
-    coarse = F.grid_sample(features.coarse.expand(a, -1, -1, -1), grid, align_corners=False)
-    hidden = net.head_in(torch.cat([fine.reshape(a, -1), coarse.reshape(a, -1), action_features(actions)], 1))
-    hidden = hidden * (1 + features.gamma) + features.beta
-    return net.head(hidden)[:, 0]
+    grid = sample_points(actions).transpose(0, 1)[None]  # 1 x 5 x A x 2
+    fine = F.grid_sample(features.fine, grid, align_corners=False).view(-1, a)  # (C x 5) x A
+    coarse = F.grid_sample(features.coarse, grid, align_corners=False).view(-1, a)
+    inputs = torch.cat([fine, coarse, action_features(actions).t()])  # head_in's input, transposed
+    hidden = torch.addmm(net.head_in.bias[:, None], net.head_in.weight, inputs).t().contiguous()
+    return net.head(hidden.mul_(1 + features.gamma).add_(features.beta))[:, 0]  # FiLM in place
 
 
 @dataclass(frozen=True, slots=True)
