@@ -43,11 +43,11 @@ class ModelConfig:
 
 def observation(scene: Scene) -> np.ndarray:
     """The model input of a scene: (N_COLORS, OBS_SIZE, OBS_SIZE) uint8 one-hot, row 0 at the top."""
-    image = raster(scene)
-    onehot = np.eye(N_COLORS, dtype=np.uint8)[np.clip(image, 0, N_COLORS - 1)]  # H x W x C
+    # One bit per colour, OR-ed over each 4 x 4 cell (the max-pool of the one-hot), then unpacked.
+    bits = np.left_shift(np.uint8(1), np.clip(raster(scene), 0, N_COLORS - 1))
     pool = RASTER_SIZE // OBS_SIZE
-    pooled = onehot.reshape(OBS_SIZE, pool, OBS_SIZE, pool, N_COLORS).max(axis=(1, 3))
-    return np.ascontiguousarray(pooled.transpose(2, 0, 1))
+    pooled = np.bitwise_or.reduce(bits.reshape(OBS_SIZE, pool, OBS_SIZE, pool), axis=(1, 3))
+    return (pooled >> np.arange(N_COLORS, dtype=np.uint8)[:, None, None]) & 1
 
 
 def _conv(c_in: int, c_out: int, stride: int = 1) -> nn.Sequential:
