@@ -21,9 +21,10 @@ from dataclasses import dataclass
 
 import torch
 import torch.nn.functional as F
+from torch import nn
 
 from expert.model import ExpertNet, SceneFeatures, action_features, sample_points
-from expert.objects import FAR, SceneArrays, fourier, relations
+from expert.objects import FAR, SceneArrays, balls, fourier
 from expert.objnet import FIRST_HIT, NEAREST, SURFACE, ObjectNet, action_fourier
 
 ROWS = 64  # actions per pass are a multiple of this (AVX-512 holds 16 floats; MKL's small-M paths end below 16)
@@ -56,7 +57,70 @@ def pixel_logits(net: ExpertNet, features: SceneFeatures, actions: torch.Tensor)
     coarse = F.grid_sample(features.coarse, grid, align_corners=False).view(-1, a)
     inputs = torch.cat([fine, coarse, action_features(actions).t()])  # head_in's input, transposed
     hidden = torch.addmm(net.head_in.bias[:, None], net.head_in.weight, inputs).t().contiguous()
-    return net.head(hidden.mul_(1 + features.gamma).add_(features.beta))[:, 0]  # FiLM in place
+    return _run(net.head, hidden.mul_(1 + features.gamma).add_(features.beta))[:, 0]  # FiLM in place
+
+
+def _run(layers: nn.Sequential, x: torch.Tensor) -> torch.Tensor:
+    """A Sequential of Linear and ReLU layers, each ReLU in place (same numbers, fewer buffers)."""
+    for layer in layers:
+        x = x.relu_() if isinstance(layer, nn.ReLU) else layer(x)
+    return x
+
+
+@dataclass(frozen=True, slots=True)
+class Outlines:
+    """A scene's body outlines grouped by kind, so that each action meets only real edges.
+
+    `SceneArrays` pads every body to its scene's most edges, circles included; `relations` then
+    masks the padding out. Here each group holds bodies with the same number of real edges.
+    """
+
+    polygons: tuple[tuple[torch.Tensor, torch.Tensor], ...]  # (body slots, n x edges x 4 segments) per edge count
+    circles: torch.Tensor  # body slots of the circles
+    circle: torch.Tensor  # their n x 3 (cx, cy, radius)
+
+
+def outlines(arrays: SceneArrays) -> Outlines:
+    """The outlines of one scene's bodies (`SceneArrays` with leading dim 1)."""
+    is_circle = arrays.circle[0, :, 3] > 0
+    edges = arrays.segment_mask[0].sum(-1)
+    polygons = []
+    for count in sorted(set(edges[~is_circle].tolist()) - {0}):
+        slots = torch.nonzero(~is_circle & (edges == count))[:, 0]
+        polygons.append((slots, arrays.segments[0, slots, :count]))
+    circles = torch.nonzero(is_circle)[:, 0]
+    return Outlines(tuple(polygons), circles, arrays.circle[0, circles, :3])
+
+
+def surface_gaps(shapes: Outlines, bodies: int, bx: torch.Tensor, by: torch.Tensor, r: torch.Tensor) -> torch.Tensor:
+    """`relations`' gap between each ball's surface and each body's outline (A x bodies), same arithmetic."""
+    gap = torch.full((len(bx), bodies), FAR)
+    px, py = bx[:, :, None], by[:, :, None]  # A x 1 x 1
+    for slots, seg in shapes.polygons:
+        ax, ay, qx, qy = seg.unbind(-1)
+        vx, vy = qx - ax, qy - ay
+        t = (((px - ax) * vx + (py - ay) * vy) / (vx * vx + vy * vy).clamp_min(1e-12)).clamp(0, 1)
+        gap[:, slots] = torch.hypot(px - (ax + t * vx), py - (ay + t * vy)).amin(-1)
+    cx, cy, radius = shapes.circle.unbind(-1)
+    gap[:, shapes.circles] = torch.hypot(bx - cx, by - cy) - radius
+    return gap - r
+
+
+def scene_relations(arrays: SceneArrays, shapes: Outlines, actions: torch.Tensor) -> torch.Tensor:
+    """`expert.objects.relations` of A x 3 actions against one scene (A x bodies x BASIC_DIM), bitwise."""
+    bx, by, r = (v[:, None] for v in balls(actions))  # A x 1
+    x0, y0, x1, y1 = arrays.bbox[0].unbind(-1)
+    dx, dy = bx - (x0 + x1) / 2, by - (y0 + y1) / 2
+    surface = surface_gaps(shapes, len(x0), bx, by, r)
+    overlap = torch.minimum(bx + r, x1) - torch.maximum(bx - r, x0)
+    above = (by - r) - y1  # ball bottom over the body's top
+    below = y0 - (by + r)
+    candidate = (overlap > 0) & (above > -0.5 * r)
+    gap = torch.where(candidate, above, torch.full_like(above, FAR))
+    first = (gap == gap.amin(-1, keepdim=True)) & candidate
+    feats = [dx, dy, surface, overlap, above.clamp(-1, 1), below.clamp(-1, 1), bx - x0, x1 - bx,
+             first.float(), candidate.float(), r.expand_as(dx) * 8]
+    return torch.stack(feats, -1)
 
 
 @dataclass(frozen=True, slots=True)
@@ -64,6 +128,7 @@ class ObjectScene:
     """What the object network computes once per scene."""
 
     arrays: SceneArrays  # one scene (leading dim 1), trimmed to its bodies
+    shapes: Outlines
     token_in: torch.Tensor  # bodies x hidden: the first body layer's token part, per body
     embedding: torch.Tensor  # 1 x 2e: template and task embeddings
     embedding_in: torch.Tensor  # 1 x hidden: the first body layer's embedding part
@@ -74,7 +139,8 @@ def object_scene(net: ObjectNet, arrays: SceneArrays, template: int, task: int) 
     embedding = torch.cat([net.template_embed(torch.tensor([template])), net.task_embed(torch.tensor([task]))], -1)
     tokens = arrays.token[0]
     padded = torch.cat([tokens, tokens[:1].expand(-tokens.shape[0] % ROWS, -1)])  # same kernel as per action
-    return ObjectScene(arrays, net.body_tok(padded)[:len(tokens)], embedding, net.body_emb(embedding))
+    return ObjectScene(arrays, outlines(arrays), net.body_tok(padded)[:len(tokens)], embedding,
+                       net.body_emb(embedding))
 
 
 def object_logits(net: ObjectNet, scene: ObjectScene, actions: torch.Tensor, base: torch.Tensor) -> torch.Tensor:
@@ -84,7 +150,7 @@ def object_logits(net: ObjectNet, scene: ObjectScene, actions: torch.Tensor, bas
     zeros times the mask, which add nothing to its sums and never win its max.
     """
     arrays = scene.arrays
-    rel = relations(arrays, actions[None])[0]  # A x B x BASIC_DIM
+    rel = scene_relations(arrays, scene.shapes, actions)  # A x B x BASIC_DIM
     a, b, _ = rel.shape
     key = rel[..., SURFACE].clamp(-1, FAR) - 10 * rel[..., FIRST_HIT]
     rank = torch.arange(b)
@@ -92,12 +158,14 @@ def object_logits(net: ObjectNet, scene: ObjectScene, actions: torch.Tensor, bas
     k = min(NEAREST, b)
     order = key.topk(k, dim=-1, largest=False).indices  # A x k
     rel = fourier(rel.gather(1, order[..., None].expand(a, k, rel.shape[-1])))
-    x = net.body_rel(rel) + scene.token_in[order] + scene.embedding_in
-    per_body = net.body(x)  # A x k x h
+    x = net.body_rel(rel)
+    x += F.embedding(order, scene.token_in)
+    x += scene.embedding_in
+    per_body = _run(net.body, x)  # A x k x h
     at_goal = per_body[:, :2]  # slots 0 and 1 are the goal bodies; `forward` pads a missing one with zeros
     if k < 2:
         at_goal = torch.cat([at_goal, per_body.new_zeros(a, 2 - k, per_body.shape[-1])], 1)
     feats = [per_body.sum(1), per_body.amax(1), at_goal.flatten(1),
              (per_body * rel[..., FIRST_HIT:FIRST_HIT + 1]).sum(1), action_fourier(actions),
              scene.embedding.expand(a, -1), base[:, None] / 4]
-    return base + net.head(torch.cat(feats, -1))[:, 0]
+    return base + _run(net.head, torch.cat(feats, -1))[:, 0]
