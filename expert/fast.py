@@ -56,8 +56,9 @@ def pixel_logits(net: ExpertNet, features: SceneFeatures, actions: torch.Tensor)
     fine = F.grid_sample(features.fine, grid, align_corners=False).view(-1, a)  # (C x 5) x A
     coarse = F.grid_sample(features.coarse, grid, align_corners=False).view(-1, a)
     inputs = torch.cat([fine, coarse, action_features(actions).t()])  # head_in's input, transposed
-    hidden = torch.addmm(net.head_in.bias[:, None], net.head_in.weight, inputs).t().contiguous()
-    return _run(net.head, hidden.mul_(1 + features.gamma).add_(features.beta))[:, 0]  # FiLM in place
+    hidden = torch.addmm(net.head_in.bias[:, None], net.head_in.weight, inputs)  # hidden x A
+    hidden.mul_((1 + features.gamma).t()).add_(features.beta.t())  # FiLM
+    return _run(net.head, hidden.t())[:, 0]  # MKL reads the transposed rows as it would copied ones
 
 
 def _run(layers: nn.Sequential, x: torch.Tensor) -> torch.Tensor:
