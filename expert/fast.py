@@ -1,12 +1,14 @@
 """Scoring many actions of one scene: the trained networks' forward passes, without the repeated work.
 
 The networks (`expert.model.ExpertNet`, `expert.objnet.ObjectNet`) are written for training on
-batches of many scenes. Scoring one task's actions, three things there cost more than the networks'
-own arithmetic: the padding of every action to `NEAREST` bodies (most scenes have fewer), the
-per-action product of each body's token with the first body layer (it depends on the body only),
-and copying grid-sampled features into the head's layout. Here the same operations run in the
-same order on the same values, so the logits are those of the training-time forward passes
-(`tests/test_expert_fast.py` compares them), only cheaper.
+batches of many scenes. Scoring one task's actions, several things there cost more than the
+networks' own arithmetic: the padding of every action to `NEAREST` bodies (most scenes have fewer)
+and of every body to the scene's most edges, the per-action product of each body's token with the
+first body layer (it depends on the body only), and copying grid-sampled features into the head's
+layout. Here the same operations run on the same values in the same order, so the pixel logits and
+the relations are bitwise those of the training-time code; the object network's sums over bodies
+skip the zero padding, which changes their rounding order only (p within ~1e-7;
+`tests/test_expert_fast.py` compares them).
 
 Every pass scores a multiple of `ROWS` actions (the last one padded with copies of its first row):
 each action's result then never depends on which other actions were scored with it, or where it
