@@ -29,7 +29,8 @@ from expert.model import ExpertNet, SceneFeatures, action_features, sample_point
 from expert.objects import FAR, SceneArrays, balls, fourier
 from expert.objnet import FIRST_HIT, NEAREST, SURFACE, ObjectNet, action_fourier
 
-ROWS = 64  # actions per pass are a multiple of this (AVX-512 holds 16 floats; MKL's small-M paths end below 16)
+# Actions per pass are a multiple of this: AVX-512 holds 16 floats, MKL's small-matrix paths end below 16.
+ROWS = 64
 CHUNK = 4096  # actions per pass at most (a multiple of ROWS; keeps the per-body tensors in cache)
 
 
@@ -78,7 +79,7 @@ class Outlines:
     masks the padding out. Here each group holds bodies with the same number of real edges.
     """
 
-    polygons: tuple[tuple[torch.Tensor, torch.Tensor], ...]  # (body slots, n x edges x 4 segments) per edge count
+    polygons: tuple[tuple[torch.Tensor, torch.Tensor], ...]  # per edge count: body slots, n x edges x 4
     circles: torch.Tensor  # body slots of the circles
     circle: torch.Tensor  # their n x 3 (cx, cy, radius)
 
@@ -95,7 +96,8 @@ def outlines(arrays: SceneArrays) -> Outlines:
     return Outlines(tuple(polygons), circles, arrays.circle[0, circles, :3])
 
 
-def surface_gaps(shapes: Outlines, bodies: int, bx: torch.Tensor, by: torch.Tensor, r: torch.Tensor) -> torch.Tensor:
+def surface_gaps(shapes: Outlines, bodies: int, bx: torch.Tensor, by: torch.Tensor,
+                 r: torch.Tensor) -> torch.Tensor:
     """`relations`' gap between each ball's surface and each body's outline (A x bodies), same arithmetic."""
     gap = torch.full((len(bx), bodies), FAR)
     px, py = bx[:, :, None], by[:, :, None]  # A x 1 x 1
@@ -139,14 +141,16 @@ class ObjectScene:
 
 def object_scene(net: ObjectNet, arrays: SceneArrays, template: int, task: int) -> ObjectScene:
     """The per-scene part of `ObjectNet.forward` for one scene (`SceneArrays` with leading dim 1)."""
-    embedding = torch.cat([net.template_embed(torch.tensor([template])), net.task_embed(torch.tensor([task]))], -1)
+    ids = torch.tensor([template]), torch.tensor([task])
+    embedding = torch.cat([net.template_embed(ids[0]), net.task_embed(ids[1])], -1)
     tokens = arrays.token[0]
     padded = torch.cat([tokens, tokens[:1].expand(-tokens.shape[0] % ROWS, -1)])  # same kernel as per action
     return ObjectScene(arrays, outlines(arrays), net.body_tok(padded)[:len(tokens)], embedding,
                        net.body_emb(embedding))
 
 
-def object_logits(net: ObjectNet, scene: ObjectScene, actions: torch.Tensor, base: torch.Tensor) -> torch.Tensor:
+def object_logits(net: ObjectNet, scene: ObjectScene, actions: torch.Tensor,
+                  base: torch.Tensor) -> torch.Tensor:
     """`ObjectNet.forward` of A x 3 actions against one scene, `base` (A) the pixel model's logits.
 
     Only the scene's real bodies are kept per action (up to NEAREST): `forward`'s padding rows are

@@ -88,7 +88,8 @@ class Expert:
             return out
         feats = self.features(task_id)
         chosen = torch.from_numpy(actions[valid]).float().to(self.device)
-        p = in_passes(chosen, lambda part: torch.sigmoid(pixel_logits(self.model, feats, part) + self.logit_offset))
+        offset = self.logit_offset
+        p = in_passes(chosen, lambda part: torch.sigmoid(pixel_logits(self.model, feats, part) + offset))
         out[valid] = p.double().cpu().numpy()
         return out
 

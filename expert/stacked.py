@@ -79,7 +79,8 @@ class StackedExpert:
 
     def _logits(self, item: tuple[SceneFeatures, ObjectScene], actions: torch.Tensor) -> torch.Tensor:
         enc, objects = item
-        return object_logits(self.net, objects, actions, pixel_logits(self.base, enc, actions) + self.base_offset)
+        base = pixel_logits(self.base, enc, actions) + self.base_offset
+        return object_logits(self.net, objects, actions, base)
 
     @torch.inference_mode()
     def logits(self, task_id: str, actions: np.ndarray, block: int | None = None) -> torch.Tensor:
@@ -104,7 +105,8 @@ class StackedExpert:
         if valid.any():
             item = self.features(task_id)
             chosen = torch.from_numpy(actions[valid]).float()
-            out[valid] = in_passes(chosen, lambda part: torch.sigmoid(self._logits(item, part))).double().numpy()
+            p = in_passes(chosen, lambda part: torch.sigmoid(self._logits(item, part)))
+            out[valid] = p.double().numpy()
         return out
 
 

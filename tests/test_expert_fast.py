@@ -19,9 +19,9 @@ from sim.phyre.tasks import all_task_ids, load_scene
 SEED = 0
 TASKS = all_task_ids()[3::250]  # one task of every 2-3 templates, 2 to 40 bodies
 # Edges of the action space and of the scene, out of range and not numbers: INVALID ones must score 0.
-EDGE_ACTIONS = np.array([[0, 0, 0], [1, 1, 1], [0, 1, 0], [1, 0, 1], [0.5, 0.5, 0], [0.5, 0.5, 1], [0, 0.5, 0.5],
-                         [1, 0.5, 0.5], [0.5, 0, 0.5], [0.5, 1, 0.5], [-1e-9, 0.5, 0.5], [1 + 1e-9, 0.5, 0.5],
-                         [np.nan, 0.5, 0.5], [2 / 255, 0.5, 0], [253 / 255, 0.5, 0], [32 / 255, 32 / 255, 1]])
+EDGE_ACTIONS = np.array([[0, 0, 0], [1, 1, 1], [0, 1, 0], [1, 0, 1], [0.5, 0.5, 0], [0.5, 0.5, 1],
+                         [0, 0.5, 0.5], [1, 0.5, 0.5], [0.5, 0, 0.5], [0.5, 1, 0.5], [-1e-9, 0.5, 0.5],
+                         [1 + 1e-9, 0.5, 0.5], [np.nan, 0.5, 0.5], [2 / 255, 0.5, 0], [253 / 255, 0.5, 0], [32 / 255, 32 / 255, 1]])
 
 
 def _actions(n: int, seed: int = SEED) -> np.ndarray:
@@ -29,7 +29,7 @@ def _actions(n: int, seed: int = SEED) -> np.ndarray:
 
 
 def _reference_p(model: expert.Expert | StackedExpert, task_id: str, actions: np.ndarray) -> np.ndarray:
-    """p as the scorers computed it before `expert.fast`: the training-time forward, all valid actions at once."""
+    """p as the scorers computed it before `expert.fast`: the training-time forward, valid actions at once."""
     out = np.zeros(len(actions))
     valid = valid_mask(load_scene(task_id), np.nan_to_num(actions, nan=-1.0))
     chosen = torch.from_numpy(actions[valid]).float()
@@ -65,7 +65,8 @@ def test_pixel_logits_and_relations_are_bitwise_the_training_ones() -> None:
     with torch.no_grad():
         for task_id in TASKS:
             enc, objects = stacked.features(task_id)
-            assert torch.equal(fast.pixel_logits(stacked.base, enc, actions), stacked.base.score(enc, actions[None])[0])
+            pixel = stacked.base.score(enc, actions[None])[0]
+            assert torch.equal(fast.pixel_logits(stacked.base, enc, actions), pixel)
             assert torch.equal(fast.scene_relations(objects.arrays, objects.shapes, actions),
                                relations(objects.arrays, actions[None])[0])
 
