@@ -39,6 +39,7 @@ def _reference_p(model: expert.Expert | StackedExpert, task_id: str, actions: np
             z = base_logits(model.base, model.base_offset, enc, chosen)
             ids = torch.tensor([model.vocab.template(task_id)]), torch.tensor([model.vocab.task(task_id)])
             logits = model.net(objects.arrays, *ids, chosen[None], z[None])[0]
+            logits = z + model.blend * (logits - z)  # the checkpoint's blend weight (1: the stacked model)
         else:
             logits = model.model.score(model.features(task_id), chosen[None])[0] + model.logit_offset
     out[valid] = torch.sigmoid(logits).double().numpy()
