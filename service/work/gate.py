@@ -14,8 +14,9 @@ import numpy as np
 
 from service.work.jobs import HYBRID, LEARNED, MONTE_CARLO, ExpertChoice
 
-# The learned expert scores actions in blocks of exactly this many (padded), so a p never depends on
-# batching; 64 keeps a one-item block cheap (~1 ms) while a 512-action call is 8 forward passes.
+# The block the gate passes to every expert's `p_success`. The learned scorers are batch-independent on
+# their own (`expert.fast` pads each pass to a multiple of 64 rows), so it is the common interface's
+# argument here, kept so that any expert that does need fixed shapes gets them.
 EXPERT_BLOCK = 64
 P_CACHE_SIZE = 65_536  # learned p values kept per worker, keyed by (split, task, space, action)
 
