@@ -56,18 +56,12 @@ def test_verl_reward_loop_against_the_real_server(server, tmp_path: Path, manage
 def test_trl_grpo_step_against_the_real_server(server, tmp_path: Path) -> None:
     import vaora_client.trl as vtrl
     from datasets import Dataset
-    from tokenizers import Tokenizer, decoders, models, pre_tokenizers
-    from transformers import GPT2Config, GPT2LMHeadModel, PreTrainedTokenizerFast
+    from tiny_models import byte_tokenizer, tiny_gpt2_config
+    from transformers import GPT2LMHeadModel
     from trl import GRPOConfig, GRPOTrainer
 
-    alphabet = sorted(pre_tokenizers.ByteLevel.alphabet())
-    vocab = {ch: i for i, ch in enumerate(alphabet)} | {"<eos>": len(alphabet)}
-    tok = Tokenizer(models.BPE(vocab=vocab, merges=[]))
-    tok.pre_tokenizer = pre_tokenizers.ByteLevel(add_prefix_space=False)
-    tok.decoder = decoders.ByteLevel()
-    tokenizer = PreTrainedTokenizerFast(tokenizer_object=tok, eos_token="<eos>", pad_token="<eos>")
-    model = GPT2LMHeadModel(GPT2Config(vocab_size=len(vocab), n_positions=64, n_embd=16, n_layer=1, n_head=2,
-                                       eos_token_id=len(alphabet), pad_token_id=len(alphabet)))
+    tokenizer = byte_tokenizer()
+    model = GPT2LMHeadModel(tiny_gpt2_config(tokenizer))
     dataset = Dataset.from_dict({"prompt": ["solve: ", "push: "] * 2, "task_id": TASKS[:2] * 2, "env": ["phyre"] * 4})
     args = GRPOConfig(
         output_dir=str(tmp_path / "out"), per_device_train_batch_size=4, num_generations=4,
@@ -131,8 +125,8 @@ def test_readme_trl_block_builds_grpo_trainers(server, tmp_path: Path, monkeypat
     import subprocess
     import sys
 
-    from tokenizers import Tokenizer, decoders, models, pre_tokenizers
-    from transformers import GPT2Config, GPT2LMHeadModel, PreTrainedTokenizerFast
+    from tiny_models import byte_tokenizer, tiny_gpt2_config
+    from transformers import GPT2LMHeadModel
 
     cli = Path(sys.executable).parent / "vaora-client"
     subprocess.run(
@@ -140,21 +134,14 @@ def test_readme_trl_block_builds_grpo_trainers(server, tmp_path: Path, monkeypat
          str(tmp_path / "data"), "--limit", "2"],
         check=True,
     )
-    alphabet = sorted(pre_tokenizers.ByteLevel.alphabet())
-    vocab = {ch: i for i, ch in enumerate(alphabet)} | {"<eos>": len(alphabet)}
-    tok = Tokenizer(models.BPE(vocab=vocab, merges=[]))
-    tok.pre_tokenizer = pre_tokenizers.ByteLevel(add_prefix_space=False)
-    tok.decoder = decoders.ByteLevel()
     model_dir = tmp_path / "tiny-model"
-    tokenizer = PreTrainedTokenizerFast(tokenizer_object=tok, eos_token="<eos>", pad_token="<eos>")
-    tokenizer.chat_template = (  # the dataset's prompts are conversational: text parts only, for a text model
+    tokenizer = byte_tokenizer(  # the dataset's prompts are conversational: text parts only, for a text model
         "{% for m in messages %}{% if m['content'] is string %}{{ m['content'] }}{% else %}"
         "{% for p in m['content'] %}{% if p['type'] == 'text' %}{{ p['text'] }}{% endif %}{% endfor %}"
         "{% endif %}{% endfor %}"
     )
     tokenizer.save_pretrained(model_dir)
-    GPT2LMHeadModel(GPT2Config(vocab_size=len(vocab), n_positions=64, n_embd=16, n_layer=1, n_head=2,
-                               eos_token_id=len(alphabet), pad_token_id=len(alphabet))).save_pretrained(model_dir)
+    GPT2LMHeadModel(tiny_gpt2_config(tokenizer)).save_pretrained(model_dir)
     (block,) = [b for b in _readme_blocks("python") if "GRPOTrainer(" in b]
     monkeypatch.chdir(tmp_path)
     namespace = {"model": str(model_dir)}

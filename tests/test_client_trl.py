@@ -112,27 +112,12 @@ def test_missing_task_column_is_loud() -> None:
 def test_real_grpo_trainer_step(tmp_path: Path) -> None:
     pytest.importorskip("trl")
     from datasets import Dataset
-    from tokenizers import Tokenizer, decoders, models, pre_tokenizers
-    from transformers import GPT2Config, GPT2LMHeadModel, PreTrainedTokenizerFast
+    from tiny_models import byte_tokenizer, tiny_gpt2_config
+    from transformers import GPT2LMHeadModel
     from trl import GRPOConfig, GRPOTrainer
 
-    alphabet = sorted(pre_tokenizers.ByteLevel.alphabet())
-    vocab = {ch: i for i, ch in enumerate(alphabet)} | {"<eos>": len(alphabet)}
-    tok = Tokenizer(models.BPE(vocab=vocab, merges=[]))
-    tok.pre_tokenizer = pre_tokenizers.ByteLevel(add_prefix_space=False)
-    tok.decoder = decoders.ByteLevel()
-    tokenizer = PreTrainedTokenizerFast(tokenizer_object=tok, eos_token="<eos>", pad_token="<eos>")
-    model = GPT2LMHeadModel(
-        GPT2Config(
-            vocab_size=len(vocab),
-            n_positions=64,
-            n_embd=16,
-            n_layer=1,
-            n_head=2,
-            eos_token_id=len(alphabet),
-            pad_token_id=len(alphabet),
-        )
-    )
+    tokenizer = byte_tokenizer()
+    model = GPT2LMHeadModel(tiny_gpt2_config(tokenizer))
     dataset = Dataset.from_dict(
         {"prompt": ["solve: ", "push: "] * 2, "task_id": ["00000:001", "00000:002"] * 2, "env": ["phyre"] * 4}
     )

@@ -34,19 +34,11 @@ TEMPLATE = (
 
 def _tiny_model_dir(path: Path) -> str:
     """A byte-level tokenizer with a chat template and a 1-layer GPT-2 config, saved like a model repo."""
-    from tokenizers import Tokenizer, decoders, models, pre_tokenizers
-    from transformers import GPT2Config, PreTrainedTokenizerFast
+    from tiny_models import byte_tokenizer, tiny_gpt2_config
 
-    alphabet = sorted(pre_tokenizers.ByteLevel.alphabet())
-    vocab = {ch: i for i, ch in enumerate(alphabet)} | {"<eos>": len(alphabet)}
-    tok = Tokenizer(models.BPE(vocab=vocab, merges=[]))
-    tok.pre_tokenizer = pre_tokenizers.ByteLevel(add_prefix_space=False)
-    tok.decoder = decoders.ByteLevel()
-    tokenizer = PreTrainedTokenizerFast(tokenizer_object=tok, eos_token="<eos>", pad_token="<eos>")
-    tokenizer.chat_template = TEMPLATE
+    tokenizer = byte_tokenizer(TEMPLATE)
     tokenizer.save_pretrained(path)
-    GPT2Config(architectures=["GPT2LMHeadModel"], vocab_size=len(vocab), n_positions=4096, n_embd=16, n_layer=1, n_head=2,
-               eos_token_id=len(alphabet), pad_token_id=len(alphabet)).save_pretrained(path)
+    tiny_gpt2_config(tokenizer, n_positions=4096, architectures=["GPT2LMHeadModel"]).save_pretrained(path)
     return str(path)
 
 
