@@ -20,6 +20,7 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
+from expert.engine import EngineMismatch, check_same, engine_tag, require_engine
 from sim.phyre.actions import map_normalized
 from sim.phyre.rollout import run, run_many
 from sim.phyre.tasks import all_task_ids
@@ -30,7 +31,7 @@ ACTIONS_PER_BLOCK = 128  # columns per shard
 TASKS_PER_SHARD = 25  # rows per shard (one shard = 3,200 rollouts, ~10-20 s on one core)
 TEMPLATE_SIZE = 100  # tasks per template (PHYRE.md "Getting the official tasks")
 DEFAULT_CACHE_DIR = Path("runs/expert-cache")  # git-ignored (`/runs/` in .gitignore)
-FORMAT_VERSION = 1
+FORMAT_VERSION = 2  # 2: meta.json and every targeted/near shard record the engine (`expert.engine`)
 
 # Status codes of the matrix (PHYRE's SimulationStatus: NOT_SOLVED -1, INVALID_INPUT 0, SOLVED 1,
 # `phyre/action_simulator.py:44-51`); UNKNOWN marks a pair not simulated yet.
@@ -114,9 +115,10 @@ class CacheStatuses:
         return int(np.argmin(full)) if not full.all() else int(full.size)
 
 
-def _meta(actions_per_task: int, tasks_per_shard: int, actions_per_block: int) -> dict:
+def _meta(actions_per_task: int, tasks_per_shard: int, actions_per_block: int, engine: dict) -> dict:
     return {
         "format_version": FORMAT_VERSION,
+        "engine": engine,
         "action_set_seed": ACTION_SET_SEED,
         "action_set_size": ACTION_SET_SIZE,
         "actions_per_block": actions_per_block,
@@ -158,25 +160,52 @@ def shard_inputs(key: ShardKey) -> tuple[tuple[str, ...], np.ndarray]:
     return all_task_ids()[key.task_block * t:(key.task_block + 1) * t], action_set()[key.action_block * a:(key.action_block + 1) * a]
 
 
+def claim(cache_dir: Path, engine: str | None = None) -> dict:
+    """Check that new shards may go into `cache_dir` with the engine running now, and return the meta.
+
+    `engine` names the engine asked for (default "native"; the pybox2d fallback only when named).
+    Raises `EngineMismatch` when the engine is another, or the folder holds another engine's data
+    (or data of unrecorded origin).
+    """
+    identity = require_engine(engine)
+    cache_dir.mkdir(parents=True, exist_ok=True)
+    meta_path = cache_dir / "meta.json"
+    if meta_path.exists():
+        old = json.loads(meta_path.read_text())
+        if "engine" not in old:
+            raise EngineMismatch(f"{cache_dir} holds shards of unrecorded engine (format {old.get('format_version')}); "
+                                 "use a new folder")
+        check_same(old["engine"], str(cache_dir))
+        return old
+    if any(cache_dir.glob("*.np[yz]")):
+        raise EngineMismatch(f"{cache_dir} holds shards but no meta.json: their engine is unknown; use a new folder")
+    meta = _meta(0, TASKS_PER_SHARD, ACTIONS_PER_BLOCK, identity)
+    meta_path.write_text(json.dumps(meta, indent=2) + "\n")
+    return meta
+
+
 def build(cache_dir: Path = DEFAULT_CACHE_DIR, actions_per_task: int = 256, jobs: int = 2,
           max_shards: int | None = None, progress: bool = True, tasks_per_shard: int = TASKS_PER_SHARD,
-          actions_per_block: int = ACTIONS_PER_BLOCK, executor: Executor | None = None) -> int:
+          actions_per_block: int = ACTIONS_PER_BLOCK, executor: Executor | None = None,
+          engine: str | None = None) -> int:
     """Simulate the missing shards of a cache of `actions_per_task` actions on all tasks.
 
     Resumable: finished shards are on disk (written atomically) and are skipped. Returns the
     number of shards written by this call. `max_shards` limits the cache to the first shards of
     the fill order (for tests and partial caches). `executor` runs the shards (default: `jobs`
     local processes; `service.ray_cluster.RayExecutor` runs them on a Ray cluster), `jobs` at a time.
+    `engine`: see `claim` (the cache records its engine and never mixes two).
     """
     if actions_per_task > ACTION_SET_SIZE:
         raise ValueError(f"actions_per_task must be <= {ACTION_SET_SIZE}")
-    cache_dir.mkdir(parents=True, exist_ok=True)
     meta_path = cache_dir / "meta.json"
-    if meta_path.exists():
-        old = json.loads(meta_path.read_text())
-        if (old["tasks_per_shard"], old["actions_per_block"]) != (tasks_per_shard, actions_per_block):
-            raise ValueError(f"{cache_dir} was built with other shard sizes: {old}")
-    meta_path.write_text(json.dumps(_meta(actions_per_task, tasks_per_shard, actions_per_block), indent=2) + "\n")
+    fresh = not meta_path.exists()
+    old = claim(cache_dir, engine)
+    if not fresh and (old["tasks_per_shard"], old["actions_per_block"]) != (tasks_per_shard, actions_per_block):
+        raise ValueError(f"{cache_dir} was built with other shard sizes: {old}")
+    actions_per_task = max(actions_per_task, old.get("actions_per_task", 0) if not fresh else 0)
+    meta_path.write_text(json.dumps(_meta(actions_per_task, tasks_per_shard, actions_per_block, old["engine"]),
+                                    indent=2) + "\n")
     np.save(cache_dir / "actions.npy", action_set())
     todo = pending_shards(cache_dir, actions_per_task, tasks_per_shard, actions_per_block, max_shards)
     written = 0
@@ -206,6 +235,7 @@ def load(cache_dir: Path = DEFAULT_CACHE_DIR) -> CacheStatuses:
     statuses = np.full((len(ids), ACTION_SET_SIZE), UNKNOWN, dtype=np.int8)
     meta_path = cache_dir / "meta.json"
     meta = json.loads(meta_path.read_text()) if meta_path.exists() else {}
+    recorded = engine_tag(meta["engine"]) if "engine" in meta else None
     per_shard = meta.get("tasks_per_shard", TASKS_PER_SHARD)
     per_block = meta.get("actions_per_block", ACTIONS_PER_BLOCK)
     for path in sorted(cache_dir.glob("a*-t*.npy")):
@@ -220,6 +250,7 @@ def load(cache_dir: Path = DEFAULT_CACHE_DIR) -> CacheStatuses:
         if ".tmp" in path.name:
             continue
         data = np.load(path)
+        same_engine(recorded, data, path)
         statuses[data["rows"], data["cols"]] = data["statuses"]
     extra = cache_dir / "extra.npz"
     if extra.exists():  # statuses filled in lazily by evaluation (see `expert.eval`)
@@ -228,8 +259,20 @@ def load(cache_dir: Path = DEFAULT_CACHE_DIR) -> CacheStatuses:
     return CacheStatuses(ids, action_set(), statuses)
 
 
+def same_engine(recorded: str | None, shard, path: Path) -> None:
+    """Refuse a shard whose engine differs from its cache's (`meta.json`)."""
+    tag = str(shard["engine"]) if "engine" in shard else None
+    if tag != recorded:
+        raise EngineMismatch(f"{path} was simulated by [{tag}], its cache by [{recorded}]: engines must not mix")
+
+
 def save_extra(cache_dir: Path, rows: np.ndarray, cols: np.ndarray, values: np.ndarray) -> None:
-    """Add lazily simulated (row, col, status) entries to the cache (merged with earlier ones)."""
+    """Add lazily simulated (row, col, status) entries to the cache (merged with earlier ones).
+
+    They are simulated now, so the engine running now must be the cache's.
+    """
+    meta_path = cache_dir / "meta.json"
+    check_same(json.loads(meta_path.read_text()).get("engine") if meta_path.exists() else None, str(cache_dir))
     extra = cache_dir / "extra.npz"
     if extra.exists():
         old = np.load(extra)

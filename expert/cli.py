@@ -30,6 +30,12 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--candidates", type=int, default=4096, help="proposal draws from the first N actions of the set")
     p.add_argument("--round", type=int, default=0, help="targeted round (its own shards)")
     p.add_argument("--reverse", action="store_true", help="fill targeted shards from the other end (a 2nd process)")
+    p.add_argument("--near", type=int, default=0,
+                   help="instead: this many perturbations per task of the solving actions the cache holds")
+    p.add_argument("--train-tasks-of", default=None, metavar="SPLIT",
+                   help="--targeted/--near: only the training tasks of this split (e.g. cross1)")
+    p.add_argument("--engine", choices=("native", "pybox2d"), default=None,
+                   help="the engine the cache must be built on (default native; pybox2d only when named)")
     p.set_defaults(func=_cache)
 
     p = sub.add_parser("train", help="train a checkpoint on the cache")
@@ -81,8 +87,29 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 
 def _cache(args: argparse.Namespace) -> int:
+    from expert.engine import EngineMismatch
+
+    try:
+        return _build_cache(args)
+    except EngineMismatch as exc:
+        print(f"expert cache: {exc}", file=sys.stderr)
+        return 2
+
+
+def _build_cache(args: argparse.Namespace) -> int:
     from expert.cache import build
 
+    tasks = None
+    if args.train_tasks_of:
+        from expert.train import split_sides
+
+        tasks = tuple(split_sides(args.train_tasks_of)[0])
+    if args.near:
+        from expert import near
+
+        written = near.build(args.dir, args.near, args.jobs, args.round, engine=args.engine, task_ids=tasks)
+        print(json.dumps({"cache": str(args.dir), "near_per_task": args.near, "shards_written": written}))
+        return 0
     if args.targeted:
         from expert import targeted
 
@@ -90,7 +117,7 @@ def _cache(args: argparse.Namespace) -> int:
             print("--targeted needs --proposal CHECKPOINT", file=sys.stderr)
             return 2
         written = targeted.build(args.proposal, args.dir, args.targeted, args.candidates, args.jobs, args.round,
-                                 reverse=args.reverse)
+                                 reverse=args.reverse, engine=args.engine, task_ids=tasks)
         print(json.dumps({"cache": str(args.dir), "targeted_per_task": args.targeted, "shards_written": written}))
         return 0
 
@@ -98,9 +125,9 @@ def _cache(args: argparse.Namespace) -> int:
         from service.ray_cluster import RayExecutor
 
         with RayExecutor(args.ray) as executor:
-            written = build(args.dir, args.actions, executor.workers, executor=executor)
+            written = build(args.dir, args.actions, executor.workers, executor=executor, engine=args.engine)
     else:
-        written = build(args.dir, args.actions, args.jobs)
+        written = build(args.dir, args.actions, args.jobs, engine=args.engine)
     print(json.dumps({"cache": str(args.dir), "actions_per_task": args.actions, "shards_written": written}))
     return 0
 

@@ -9,6 +9,9 @@ A checkpoint may carry a `blend` weight w: the logit is then z_base + w·f, the 
 models' logits weighted (1 − w, w). On templates the object network never saw, its correction
 over-reaches (it learned task and template specifics); w = 0.5 keeps the within-task ranking it adds
 while the pixel model keeps the calibration across templates (`expert/README.md` has the numbers).
+
+A checkpoint may also carry a `memory` (`expert.memory`): remembered training rollouts that refine
+p near them (sharp near solutions, where the networks are smooth); tasks without any are unchanged.
 """
 
 from __future__ import annotations
@@ -21,6 +24,7 @@ import numpy as np
 import torch
 
 from expert.fast import ObjectScene, in_passes, object_logits, object_scene, pixel_logits
+from expert.memory import Memory
 from expert.model import ExpertNet, ModelConfig, SceneFeatures, observation
 from expert.objects import SceneArrays, scene_arrays
 from expert.objnet import ObjectConfig, ObjectNet
@@ -58,8 +62,9 @@ class StackedExpert:
     """The scorer: same interface as `expert.scorer.Expert` (`p_success(task_id, actions)`)."""
 
     def __init__(self, base: ExpertNet, base_offset: float, net: ObjectNet, vocab: Vocabulary, split: str,
-                 device: str = "cpu", blend: float = 1.0) -> None:
+                 device: str = "cpu", blend: float = 1.0, memory: Memory | None = None) -> None:
         self.base = base.eval()
+        self.memory = memory
         self.blend = blend
         self.base_offset = base_offset
         self.net = net.eval()
@@ -113,6 +118,8 @@ class StackedExpert:
             item = self.features(task_id)
             chosen = torch.from_numpy(actions[valid]).float()
             p = in_passes(chosen, lambda part: torch.sigmoid(self._logits(item, part)))
+            if self.memory is not None:
+                p = self.memory.refine(task_id, chosen, p)
             out[valid] = p.double().numpy()
         return out
 
@@ -134,6 +141,17 @@ def save(path: Path, base: ExpertNet, base_offset: float, net: ObjectNet, vocab:
                 "task_ids": list(vocab.task_ids), "meta": meta, "blend": blend}, path)
 
 
+def with_memory(source: Path, out: Path, memory: Memory, report: dict) -> None:
+    """A copy of a stacked checkpoint that carries `memory` (the networks are unchanged)."""
+    data = torch.load(source, map_location="cpu", weights_only=True)
+    if data.get("kind") != KIND:
+        raise ValueError(f"{source} is not a stacked checkpoint")
+    data["memory"] = memory.to_state()
+    data["meta"] = {**data.get("meta", {}), "memory": report}
+    out.parent.mkdir(parents=True, exist_ok=True)
+    torch.save(data, out)
+
+
 def with_blend(source: Path, out: Path, blend: float) -> None:
     """A copy of a stacked checkpoint whose p uses `blend` (the networks are unchanged)."""
     data = torch.load(source, map_location="cpu", weights_only=True)
@@ -153,4 +171,5 @@ def load(data: dict, split: str, device: str = "cpu") -> StackedExpert:
     net = ObjectNet(ObjectConfig(**data["config"]))
     net.load_state_dict(_full(data["state_dict"]))
     return StackedExpert(base.to(device), float(data["base_offset"]), net.to(device),
-                         Vocabulary(tuple(data["task_ids"])), split, device, float(data.get("blend", 1.0)))
+                         Vocabulary(tuple(data["task_ids"])), split, device, float(data.get("blend", 1.0)),
+                         Memory.from_state(data["memory"]) if "memory" in data else None)

@@ -20,7 +20,8 @@ import numpy as np
 import torch
 from tqdm import tqdm
 
-from expert.cache import DEFAULT_CACHE_DIR, TASKS_PER_SHARD, action_set, simulate_block
+from expert.cache import DEFAULT_CACHE_DIR, TASKS_PER_SHARD, action_set, claim, simulate_block
+from expert.engine import engine_tag
 from expert.validity import valid_mask
 from sim.phyre.tasks import all_task_ids, load_scene
 
@@ -71,11 +72,16 @@ def _shard(task_ids: tuple[str, ...], rows: np.ndarray, weights: str, per_task: 
 
 
 def build(weights: Path, cache_dir: Path = DEFAULT_CACHE_DIR, per_task: int = 32, candidates: int = 4096,
-          jobs: int = 1, round_: int = 0, progress: bool = True, reverse: bool = False) -> int:
+          jobs: int = 1, round_: int = 0, progress: bool = True, reverse: bool = False,
+          engine: str | None = None, task_ids: tuple[str, ...] | None = None) -> int:
     """Simulate the missing targeted shards of one round (proposal from checkpoint `weights`).
 
     `reverse` walks the shards from the other end, so a second process can fill the same round.
+    `engine`: see `expert.cache.claim`. `task_ids`: only the shards holding these tasks, and only
+    these tasks' rows (a cross split's training tasks, so that no test task is simulated).
     """
+    tag = engine_tag(claim(cache_dir, engine)["engine"])
+    keep = None if task_ids is None else set(task_ids)
     ids = all_task_ids()
     blocks = -(-len(ids) // TASKS_PER_SHARD)
     per_template = 4  # strided like the uniform shards: a partial round covers every template
@@ -92,14 +98,19 @@ def build(weights: Path, cache_dir: Path = DEFAULT_CACHE_DIR, per_task: int = 32
                 if shard_path(cache_dir, round_, b).exists():  # done by a process filling the other way
                     continue
                 rows = np.arange(b * TASKS_PER_SHARD, min((b + 1) * TASKS_PER_SHARD, len(ids)))
-                fut = pool.submit(_shard, ids[rows[0]:rows[-1] + 1], rows, str(weights), per_task, candidates, round_)
+                if keep is not None:
+                    rows = rows[[ids[r] in keep for r in rows]]
+                    if not len(rows):
+                        continue
+                fut = pool.submit(_shard, tuple(ids[r] for r in rows), rows, str(weights), per_task, candidates,
+                                  round_)
                 running[fut] = b
             done, _ = wait(running, return_when=FIRST_COMPLETED)
             for fut in done:
                 b = running.pop(fut)
                 path = shard_path(cache_dir, round_, b)
                 tmp = path.with_suffix(f".{os.getpid()}.tmp.npz")
-                np.savez(tmp, **fut.result())
+                np.savez(tmp, **fut.result(), engine=np.array(tag))
                 os.replace(tmp, path)
                 written += 1
                 bar.update(1)
