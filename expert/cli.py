@@ -85,6 +85,13 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--out", type=Path, required=True, help="where the copy goes (and its card beside it)")
     p.set_defaults(func=_blend)
 
+    p = sub.add_parser("memory", help="copy a stacked checkpoint with a memory of its split's training rollouts")
+    p.add_argument("--weights", type=Path, required=True, help="stacked checkpoint (its memory, if any, is replaced)")
+    p.add_argument("--split", default="full", help="whose training tasks' rollouts are remembered")
+    p.add_argument("--dir", type=Path, default=DEFAULT_CACHE_DIR)
+    p.add_argument("--out", type=Path, required=True, help="where the copy goes (and its card beside it)")
+    p.set_defaults(func=_memory)
+
 
 def _cache(args: argparse.Namespace) -> int:
     from expert.engine import EngineMismatch
@@ -156,6 +163,44 @@ def _blend(args: argparse.Namespace) -> int:
         args.out.with_suffix(".md").write_text(card.read_text() + note)
     print(json.dumps({"out": str(args.out), "blend": args.blend}))
     return 0
+
+
+def _memory(args: argparse.Namespace) -> int:
+    import torch
+
+    from expert import memory
+    from expert.engine import EngineMismatch
+    from expert.scorer import load_path
+    from expert.stacked import StackedExpert, with_memory
+
+    torch.set_num_threads(1)
+    expert = load_path(args.weights, args.split)
+    if not isinstance(expert, StackedExpert):
+        print(f"{args.weights} is not a stacked checkpoint", file=sys.stderr)
+        return 2
+    expert.memory = None  # the network's own p is the prior
+    try:
+        mem, report = memory.from_cache(expert, args.split, args.dir)
+    except EngineMismatch as exc:
+        print(f"expert memory: {exc}", file=sys.stderr)
+        return 2
+    meta = json.loads((args.dir / "meta.json").read_text())
+    report = {**report, "engine": meta["engine"], "command": "vaora " + " ".join(shlex.quote(a) for a in sys.argv[1:])}
+    with_memory(args.weights, args.out, mem, report)
+    card = args.weights.with_suffix(".md")
+    text = card.read_text().split(MEMORY_NOTE)[0].rstrip("\n") + "\n" if card.exists() else ""
+    engine = ", ".join(f"{k} {v}" for k, v in meta["engine"].items())
+    note = (f"{MEMORY_NOTE}\n- {report['rollouts']:,} rollouts of {report['tasks']:,} training tasks of `{args.split}` "
+            f"(cache `{_shown(args.dir)}`, {report['near_rollouts']:,} near-solution rollouts in it), labelled by "
+            f"[{engine}].\n- Fitted by leave-one-out log-loss: bandwidth {report['bandwidth']}, prior {report['prior']} "
+            f"rollouts, radius weight {report['r_scale']} (log-loss {report['loo_logloss']} vs the network's "
+            f"{report['net_logloss']} on those rollouts).\n- Command: `{report['command']}`\n")
+    args.out.with_suffix(".md").write_text(text + note)
+    print(json.dumps({k: v for k, v in report.items() if k != "grid"}))
+    return 0
+
+
+MEMORY_NOTE = "\n## Memory of training rollouts (`expert.memory`)\n"
 
 
 def _train(args: argparse.Namespace) -> int:
