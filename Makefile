@@ -4,10 +4,12 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-# The native PHYRE core (native/: Box2D 33af62e + the C++ rollout, built by scikit-build-core with
-# nanobind, ~1 min of one core); rebuilt when its sources change.
+# The native PHYRE core (native/: the C++ rollout on Box2D 2.3.2, whose sources the build downloads
+# from PyPI by pip, pinned by sha256 in native/box2d/fetch_box2d.py; scikit-build-core + nanobind,
+# ~1 min of one core); rebuilt when its sources change.
 NATIVE_STAMP := $(VENV)/.native-installed
-NATIVE_SOURCES := native/pyproject.toml native/CMakeLists.txt $(wildcard native/src/*.cpp native/src/phyre_native/*.py)
+NATIVE_SOURCES := native/pyproject.toml native/CMakeLists.txt \
+	$(wildcard native/box2d/* native/src/*.cpp native/src/phyre_native/*.py)
 
 INTEG := .venv-integrations
 INTEG_STAMP := $(INTEG)/.installed

@@ -31,7 +31,8 @@ def _status(run: rollout.Rollout) -> str:
 
 def test_the_native_core_is_the_default_phyre_engine() -> None:
     assert isinstance(rollout.ENGINE, native.NativeEngine)
-    assert phyre_native.BOX2D_VERSION == (2, 3, 2)  # the version string of Box2D at commit 33af62e
+    # Box2D 2.3.2 as pybox2d's sdist carries it: its Common/b2Settings.cpp still says {2, 3, 0}.
+    assert phyre_native.BOX2D_VERSION == (2, 3, 0)
 
 
 def test_every_status_first_contact_and_solved_step_matches_real_phyre() -> None:
