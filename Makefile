@@ -11,6 +11,10 @@ NATIVE_STAMP := $(VENV)/.native-installed
 NATIVE_SOURCES := native/pyproject.toml native/CMakeLists.txt \
 	$(wildcard native/box2d/* native/src/*.cpp native/src/phyre_native/*.py)
 
+# chipmunk-js 6.1.2, the original Virtual Tools game's physics, from npm: package-lock.json pins it by
+# its integrity hash; node_modules/ is git-ignored.
+NODE_STAMP := node_modules/.installed
+
 INTEG := .venv-integrations
 INTEG_STAMP := $(INTEG)/.installed
 
@@ -28,7 +32,11 @@ $(NATIVE_STAMP): $(STAMP) $(NATIVE_SOURCES)
 	$(BIN)/pip install -q ./native
 	touch $(NATIVE_STAMP)
 
-install: $(STAMP) $(NATIVE_STAMP)
+$(NODE_STAMP): package.json package-lock.json
+	npm ci --ignore-scripts --no-audit --no-fund --loglevel=error
+	touch $(NODE_STAMP)
+
+install: $(STAMP) $(NATIVE_STAMP) $(NODE_STAMP)
 
 serve: install
 	$(BIN)/vaora serve
@@ -71,4 +79,4 @@ docker-smoke:
 	TORCH_WHEEL="$(TORCH_WHEEL)" PIP_CA="$(PIP_CA)" docker/smoke.sh $(BASE)
 
 clean:
-	rm -rf $(VENV) $(INTEG)
+	rm -rf $(VENV) $(INTEG) node_modules native/.box2d

@@ -1,13 +1,13 @@
-"""PHYRE rollouts per second on one core: ours, and the real PHYRE C++ simulator in the same run.
+"""PHYRE rollouts per second on one core: ours, and the official PHYRE simulator in the same run.
 
 Usage: python benchmarks/speed_phyre.py [--per-template 40] [--repeats 3] [--engine native|pybox2d]
-                                        [--reference-python REF/python]
+                                        [--phyre-python V/bin/python]
 
 Actions: random valid actions (PHYRE's in-scene and occlusion checks) on random tasks of all 25
 templates, fixed seed, full semantics (up to 1000 steps, 180-step success rule, outcome extraction).
-The reference runs `ActionSimulator.simulate_action(need_images=False)` on the same actions when a
-Python that imports the real phyre is given: `scripts/build_phyre_reference.sh REF` builds PHYRE's
-simulator from source for this machine's Python and writes REF/python (see benchmarks/README.md).
+The reference runs `ActionSimulator.simulate_action(need_images=False)` of the official phyre 0.2.2
+wheel from PyPI on the same actions, in a subprocess of a Python 3.9 venv that has it
+(`--phyre-python`, default $VAORA_PHYRE_PYTHON; benchmarks/phyre_official.py says how to make one).
 Times are CPU seconds of the process (time.process_time), so other load on the machine does not
 count against either side. Prints one JSON line with min and median of the repeats and rollouts/s.
 """
@@ -27,6 +27,8 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+import phyre_official  # noqa: E402
 
 import sim.phyre.rollout as rollout  # noqa: E402
 from sim.phyre.actions import map_normalized, occluded_body  # noqa: E402
@@ -79,7 +81,7 @@ def time_ours(items: list[tuple[str, list[float]]], repeats: int) -> list[float]
 
 
 class Reference:
-    """The real PHYRE simulator in a Python 3.9 subprocess, timed one pass at a time."""
+    """The official PHYRE simulator in a Python 3.9 subprocess, timed one pass at a time."""
 
     def __init__(self, python: str, items: list[tuple[str, list[float]]]) -> None:
         with tempfile.NamedTemporaryFile("w", suffix=".json", delete=False) as f:
@@ -104,7 +106,8 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--per-template", type=int, default=40)
     parser.add_argument("--repeats", type=int, default=3)
-    parser.add_argument("--reference-python", default=None)
+    parser.add_argument("--phyre-python", default=phyre_official.DEFAULT_PYTHON,
+                        help="a Python 3.9 with phyre==0.2.2 (default $VAORA_PHYRE_PYTHON)")
     parser.add_argument("--engine", choices=rollout.ENGINES, default=None, help="default: native when installed")
     args = parser.parse_args()
     if args.engine:
@@ -113,7 +116,7 @@ def main() -> None:
     # Per-task caches (scene, Box2D definitions, geometry, objects) are filled before timing, as the
     # reference has its tasks loaded by initialize_simulator before its timed passes.
     time_ours(items, 1)
-    reference = Reference(args.reference_python, items) if args.reference_python else None
+    reference = Reference(args.phyre_python, items) if args.phyre_python else None
     ours, ref = [], []
     for _ in range(args.repeats):  # alternate passes: both see the same load
         ours += time_ours(items, 1)
@@ -130,6 +133,7 @@ def main() -> None:
     if reference is not None:
         reference.close()
         result.update({
+            "reference": f"phyre {phyre_official.version(args.phyre_python)} (PyPI wheel)",
             "reference_seconds_min": round(min(ref), 4),
             "reference_seconds_median": round(statistics.median(ref), 4),
             "reference_rollouts_per_s": round(len(items) / min(ref), 1),

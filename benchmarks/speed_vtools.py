@@ -36,7 +36,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 import pymunk  # noqa: E402
 
 from sim.vtools import TOOL_NAMES, VToolsEnvironment  # noqa: E402
-from sim.vtools.levels import task_ids  # noqa: E402
+from sim.vtools.levels import all_levels, task_ids  # noqa: E402
 from sim.vtools.scenes import scene  # noqa: E402
 from sim.vtools.tools import placement_error, tool_body  # noqa: E402
 from sim.vtools.world import PymunkEngine, max_steps  # noqa: E402
@@ -111,8 +111,11 @@ def time_service(items: list, repeats: int, engine: str = "pymunk") -> list[floa
 def time_reference(node: str, tool_games: Path, items: list, repeats: int) -> list[float]:
     """Seconds per pass of the original engine (full 200 steps), in a node subprocess."""
     modules = tool_games / "environment" / "pyGameWorld" / "node_modules"
-    levels = Path(__file__).resolve().parents[1] / "sim" / "data" / "vtools" / "levels.json"
     with tempfile.TemporaryDirectory() as tmp:
+        levels = Path(tmp, "levels.json")  # the Original levels as read from VAORA_VTOOLS_LEVELS
+        levels.write_text(json.dumps({"original": {
+            name: {"world": lv.world, "tools": lv.tools} for name, lv in all_levels().items()
+            if lv.split == "original"}}))
         shim = Path(tmp, "node_modules", "color-convert")  # main.js requires it, never calls it
         shim.mkdir(parents=True)
         (shim / "index.js").write_text("module.exports = {};\n")

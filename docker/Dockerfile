@@ -4,7 +4,8 @@
 # BASE=...` takes another, e.g. one made offline with debootstrap + docker import).
 ARG BASE=python:3.11-slim
 
-# Builder: the native PHYRE core (native/: Box2D + the C++ rollout loop) as a wheel; only it needs g++.
+# Builder: the native PHYRE core (native/: the C++ rollout loop on Box2D 2.3.2, whose sources its build
+# downloads from PyPI by pip, pinned by sha256 in native/box2d/fetch_box2d.py) as a wheel; only it needs g++.
 FROM ${BASE} AS native
 RUN apt-get update \
     && apt-get install -y --no-install-recommends g++ \
@@ -16,6 +17,13 @@ COPY native /src/native
 RUN if [ -f /tmp/wheels/ca.crt ]; then /opt/build/bin/pip config --global set global.cert /tmp/wheels/ca.crt; fi \
     && /opt/build/bin/pip wheel --no-deps -w /native-wheels /src/native
 
+# Builder: chipmunk-js 6.1.2 (Virtual Tools' physics) from npm, pinned by package-lock.json's integrity hash.
+FROM ${BASE} AS node
+RUN apt-get update && apt-get install -y --no-install-recommends npm && rm -rf /var/lib/apt/lists/*
+WORKDIR /src
+COPY package.json package-lock.json ./
+RUN npm ci --ignore-scripts --no-audit --no-fund
+
 FROM ${BASE}
 
 ENV PYTHONDONTWRITEBYTECODE=1 \
@@ -23,7 +31,9 @@ ENV PYTHONDONTWRITEBYTECODE=1 \
     PIP_NO_CACHE_DIR=1 \
     PATH=/opt/venv/bin:$PATH \
     VAORA_HOST=0.0.0.0 \
-    VAORA_PORT=8000
+    VAORA_PORT=8000 \
+    NODE_PATH=/app/node_modules \
+    VAORA_VTOOLS_LEVELS=/data/vtools/levels
 
 WORKDIR /app
 # Node.js runs Virtual Tools on the original game's engine (chipmunk-js; VAORA_VTOOLS_ENGINE); a base
@@ -45,9 +55,13 @@ COPY sim ./sim
 COPY service ./service
 COPY expert ./expert
 COPY --from=native /native-wheels/ /tmp/native-wheels/
+COPY --from=node /src/node_modules ./node_modules
 RUN pip install /tmp/native-wheels/*.whl . && useradd --create-home --uid 10001 vaora
 USER vaora
 
+# The Virtual Tools level files are research data no registry serves: mount them read-only at
+# VAORA_VTOOLS_LEVELS (`-v .../shared/reference/vtools/levels:/data/vtools/levels:ro`), or serve PHYRE
+# alone with VAORA_ENVS=phyre.
 EXPOSE 8000
 # Workers: one per CPU the container may use (its cgroup quota, e.g. `--cpus 2`), unless VAORA_WORKERS.
 # Bound to 0.0.0.0: set VAORA_API_KEY (the server warns without one).

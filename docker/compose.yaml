@@ -11,6 +11,9 @@ services:
       VAORA_EXPERT: "${VAORA_EXPERT:-dqn}"
       VAORA_QUEUE_LIMIT: "4096"
       VAORA_LOG_LEVEL: "INFO"
+    volumes:
+      # The Virtual Tools level files (research data, not in the image): shared/ beside the checkout.
+      - "${VAORA_VTOOLS_LEVELS_DIR:-../../shared/reference/vtools/levels}:/data/vtools/levels:ro"
     deploy:
       replicas: 3
       resources:

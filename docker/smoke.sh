@@ -13,7 +13,10 @@ if [ -n "${TORCH_WHEEL:-}" ]; then cp -n "${TORCH_WHEEL}" docker/wheels/ && inde
 # PIP_CA: the CA bundle pip should trust in the build (behind a TLS-inspecting proxy).
 if [ -n "${PIP_CA:-}" ]; then cp "${PIP_CA}" docker/wheels/ca.crt; fi
 docker build -f docker/Dockerfile --build-arg "BASE=${BASE}" --build-arg "TORCH_INDEX=${index}" -t "${TAG}" .
-cid="$(docker run -d --cpus 2 -e VAORA_API_KEY=smoke-key -p "127.0.0.1:${PORT}:8000" "${TAG}")"
+# The Virtual Tools levels (not in the image): the shared/ folder beside the checkout, else PHYRE alone.
+levels="${VTOOLS_LEVELS:-$(pwd)/../shared/reference/vtools/levels}"
+if [ -d "${levels}" ]; then data=(-v "${levels}:/data/vtools/levels:ro"); else data=(-e VAORA_ENVS=phyre); fi
+cid="$(docker run -d --cpus 2 -e VAORA_API_KEY=smoke-key "${data[@]}" -p "127.0.0.1:${PORT}:8000" "${TAG}")"
 trap 'docker logs "${cid}" 2>&1 | tail -20; docker rm -f "${cid}" >/dev/null' EXIT
 for _ in $(seq 120); do
     if curl -fsS "http://127.0.0.1:${PORT}/readyz" >/dev/null 2>&1; then break; fi

@@ -12,6 +12,7 @@ from pydantic import Field, model_validator
 from pydantic_settings import BaseSettings, SettingsConfigDict
 
 from service.vaora.presets import DEFAULT_PRESET, REWARD_PRESETS
+from sim.vtools.levels import DEFAULT_LEVELS
 
 ExpertName = Literal["dqn", "mc", "hybrid", "sim", "none"]
 EXPERTS: tuple[str, ...] = ("dqn", "mc", "hybrid", "sim", "none")
@@ -68,6 +69,8 @@ class Settings(BaseSettings):
         port: TCP port.
         workers: worker processes of the pool (default: one per core).
         envs: environments preloaded in every worker (comma-separated names).
+        vtools_levels: the folder of the Virtual Tools level files (Original/, Validation/); only
+            Virtual Tools reads it (default: shared/reference/vtools/levels beside the checkout).
         expert: the expert `/reward` uses when an item names none.
         expert_split: the training split of the shipped expert to load (the default of `expert_split`).
         reward: the reward preset of items that name none (`service.vaora.REWARD_PRESETS`).
@@ -105,6 +108,7 @@ class Settings(BaseSettings):
     port: int = Field(8000, ge=0, le=65535)
     workers: int = Field(default_factory=default_workers, ge=1, le=256)
     envs: str = "phyre,vtools"
+    vtools_levels: Path = DEFAULT_LEVELS
     expert: ExpertName = "dqn"
     expert_split: ExpertSplitName = "full"
     reward: RewardName = DEFAULT_PRESET

@@ -48,3 +48,9 @@ class BadActionError(SimError, ValueError):
     """
 
     field = "action"
+
+
+class LevelsNotFoundError(SimError, FileNotFoundError):
+    """An environment's data folder (named by a setting) is missing or unreadable; `field` is the setting."""
+
+    field = "VAORA_VTOOLS_LEVELS"

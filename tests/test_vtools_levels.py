@@ -76,3 +76,51 @@ def test_basic_scene_physics() -> None:
 def test_many_in_goal_levels() -> None:
     rule = scene("Unsupport").extra["rule"]
     assert rule.kind == "many" and len(rule.objects) == 3 and rule.duration == 1
+
+
+def test_levels_are_read_from_the_folder_given(tmp_path) -> None:
+    # A folder with one level per split, copied from the configured one: the loader reads that folder.
+    import shutil
+
+    from sim.vtools.levels import levels_folder, load_levels
+
+    source = levels_folder()
+    for split, name in (("Original", "Basic"), ("Validation", sorted((source / "Validation").glob("*.json"))[0].stem)):
+        (tmp_path / split).mkdir()
+        shutil.copy(source / split / f"{name}.json", tmp_path / split / f"{name}.json")
+    levels = load_levels(tmp_path)
+    assert [lv.split for lv in levels.values()] == ["original", "validation"]
+    assert levels["Basic"].world == level("Basic").world
+
+
+def test_a_missing_levels_folder_is_a_typed_error_naming_the_setting(tmp_path, monkeypatch) -> None:
+    from sim.errors import LevelsNotFoundError, SimError
+    from sim.vtools.levels import LEVELS_SETTING, load_levels
+
+    with pytest.raises(LevelsNotFoundError) as missing:
+        load_levels(tmp_path / "nowhere")
+    assert isinstance(missing.value, SimError) and missing.value.field == "VAORA_VTOOLS_LEVELS"
+    assert "VAORA_VTOOLS_LEVELS" in str(missing.value) and "nowhere" in str(missing.value)
+    (tmp_path / "Original").mkdir()
+    (tmp_path / "Validation").mkdir()
+    (tmp_path / "Original" / "Broken.json").write_text("{not json")
+    (tmp_path / "Validation" / "Fine.json").write_text("{}")
+    with pytest.raises(LevelsNotFoundError, match="Broken.json"):
+        load_levels(tmp_path)
+    monkeypatch.setenv(LEVELS_SETTING, str(tmp_path / "nowhere"))
+    with pytest.raises(LevelsNotFoundError, match="VAORA_VTOOLS_LEVELS"):
+        task_ids()
+
+
+def test_phyre_needs_no_levels_folder(tmp_path) -> None:
+    # A fresh interpreter with the setting pointing nowhere: PHYRE tasks load and simulate.
+    import os
+    import subprocess
+    import sys
+
+    code = ("import sim; env = sim.get('phyre'); o = env.simulate('00000:000', [0.5, 0.5, 0.5], 'normalized');"
+            " print(len(env.task_ids()), o.status)")
+    env = {**os.environ, "VAORA_VTOOLS_LEVELS": str(tmp_path / "nowhere")}
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.split()[0] == "2500"

@@ -1,23 +1,33 @@
-"""The shipped Virtual Tools levels (sim/data/vtools/levels.json), read once per process."""
+"""The Virtual Tools level files (Original and Validation), read at run time from a folder.
+
+The levels are published research data that no package registry serves, so they are not in the
+repository: `VAORA_VTOOLS_LEVELS` names a folder holding `Original/*.json` and `Validation/*.json`
+as published (default: `shared/reference/vtools/levels` in the folder beside the checkout). Only
+Virtual Tools needs them; PHYRE never reads them. See docs/vtools.md "Levels".
+"""
 
 from __future__ import annotations
 
 import json
+import os
 from dataclasses import dataclass
 from functools import cache
-from importlib import resources
+from pathlib import Path
 from typing import Any
 
-from sim.errors import UnknownSplitError, UnknownTaskError
+from sim.errors import LevelsNotFoundError, UnknownSplitError, UnknownTaskError
 
 SPLITS = ("original", "validation")  # tool-games environment/Trials/{Original,Validation}
+SPLIT_FOLDERS = {"original": "Original", "validation": "Validation"}
 DEFAULT_SPLIT = "original"  # the paper evaluates on the Original split (Appendix "Virtual Tool")
 TOOL_NAMES = ("obj1", "obj2", "obj3")  # every level's `toolNames`
+LEVELS_SETTING = "VAORA_VTOOLS_LEVELS"
+DEFAULT_LEVELS = Path(__file__).resolve().parents[2].parent / "shared" / "reference" / "vtools" / "levels"
 
 
 @dataclass(frozen=True, slots=True)
 class Level:
-    """One level file, as shipped.
+    """One level file, as published.
 
     Attributes:
         name: the level id (the JSON file name; Launch_A/Launch_B are swapped against the paper's
@@ -35,25 +45,48 @@ class Level:
     text: str
 
 
-@cache
-def _raw() -> dict[str, Any]:
-    path = resources.files("sim") / "data" / "vtools" / "levels.json"
-    return json.loads(path.read_text(encoding="utf-8"))
+def levels_folder() -> Path:
+    """The folder `VAORA_VTOOLS_LEVELS` names (its default when unset)."""
+    value = os.environ.get(LEVELS_SETTING, "").strip()
+    return Path(value).expanduser() if value else DEFAULT_LEVELS
+
+
+def _missing(folder: Path, why: str) -> LevelsNotFoundError:
+    return LevelsNotFoundError(
+        f"Virtual Tools levels not readable at {folder} ({why}): set {LEVELS_SETTING} to the folder "
+        "holding Original/*.json and Validation/*.json (serve PHYRE alone with VAORA_ENVS=phyre)",
+        field=LEVELS_SETTING,
+    )
+
+
+def _read(path: Path, split: str) -> Level:
+    data = json.loads(path.read_text(encoding="utf-8"))
+    tools = {
+        tool: tuple(tuple((float(x), float(y)) for x, y in poly) for poly in polys)
+        for tool, polys in data["tools"].items()
+    }
+    return Level(path.stem, split, data["world"], tools, str(data.get("sucText", "")))
 
 
 @cache
-def all_levels() -> dict[str, Level]:
-    """Every shipped level by id, Original first, each split in file-name order."""
+def load_levels(folder: Path) -> dict[str, Level]:
+    """Every level under `folder` by id, Original first, each split in file-name order."""
     out: dict[str, Level] = {}
-    raw = _raw()
     for split in SPLITS:
-        for name, data in raw[split].items():
-            tools = {
-                tool: tuple(tuple((float(x), float(y)) for x, y in poly) for poly in polys)
-                for tool, polys in data["tools"].items()
-            }
-            out[name] = Level(name, split, data["world"], tools, str(data.get("sucText", "")))
+        files = sorted((folder / SPLIT_FOLDERS[split]).glob("*.json"))
+        if not files:
+            raise _missing(folder, f"no {SPLIT_FOLDERS[split]}/*.json")
+        for path in files:
+            try:
+                out[path.stem] = _read(path, split)
+            except (OSError, ValueError, KeyError, TypeError) as exc:
+                raise _missing(folder, f"{path.name}: {type(exc).__name__}: {exc}") from None
     return out
+
+
+def all_levels() -> dict[str, Level]:
+    """Every level of the folder `VAORA_VTOOLS_LEVELS` names, read once per process and folder."""
+    return load_levels(levels_folder())
 
 
 def level(task_id: str) -> Level:

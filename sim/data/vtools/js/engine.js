@@ -1,4 +1,6 @@
-// Virtual Tools rollouts on chipmunk-js 6.1.2 (cp.js beside this file, MIT), the engine the original
+// Virtual Tools rollouts on chipmunk-js 6.1.2 (npm `chipmunk@6.1.2`, MIT, installed by `make install`
+// from package-lock.json into node_modules/; NODE_PATH names that folder where this file is installed
+// outside the checkout), the engine the original
 // game runs (tool-games environment/pyGameWorld/node_modules/PhysicsGaming/main.js, Allen et al.
 // 2020). This file is vaora-service's own re-statement of how main.js builds a level (object by
 // object, in file order, with the same calls in the same order), steps it (PGWorld.step: 10 + 1
@@ -10,8 +12,7 @@
 //   {"level": {...the level's world dict...}, "polys": [[[x, y], ...], ...] | null,
 //    "max_steps": 200, "frame_every": 0, "walls": ["_LeftWall", ...]}
 'use strict';
-var path = require('path');
-var cp = require(path.join(__dirname, 'cp.js'));
+var cp = require('chipmunk');
 var readline = require('readline');
 
 var COLTYPE_SOLID = 100, COLTYPE_SENSOR = 101, COLTYPE_BLOCKED = 103;  // main.js:18-22
