@@ -1,7 +1,8 @@
 """How well every expert the service offers ranks actions of every kind a trainer produces; one JSON line.
 
 Usage: python benchmarks/expert_quality.py [--quick] [--weights-dir expert/weights] [--mc-tasks 25]
-       [--mc-per-kind 8] [--ceiling-k 64] [--pass-every 0] [--auccess-tasks 0] [--diagram PNG] [--jobs 1]
+       [--mc-per-kind 8] [--ceiling-k 64] [--unseen-tasks N] [--pass-every 0] [--auccess-tasks 0]
+       [--diagram PNG] [--jobs 1]
 
 Held-out sets (`expert.heldout`, fixed and versioned there; seeds apart from all training data):
 `in-sample` (125 tasks every shipped `full` trained on) and `unseen` (125 tasks of Testing Set 1,
@@ -200,6 +201,7 @@ def main() -> None:
     parser.add_argument("--auccess-tasks", type=int, default=0)
     parser.add_argument("--diagram", type=Path, default=None)
     parser.add_argument("--jobs", type=int, default=1)
+    parser.add_argument("--unseen-tasks", type=int, default=None, help="first N tasks of the unseen set (default all)")
     parser.add_argument("--cache-dir", type=Path, default=DEFAULT_CACHE_DIR)
     args = parser.parse_args()
     max_tasks = 20 if args.quick else None
@@ -211,12 +213,8 @@ def main() -> None:
     report: dict = {"benchmark": "expert_quality", "weights": str(args.weights_dir), "heldout_version": heldout.VERSION,
                     "engine": engine_tag()}
     inside = heldout.build("in-sample", jobs=args.jobs, max_tasks=max_tasks)
-    unseen = heldout.build("unseen", jobs=args.jobs, max_tasks=max_tasks)
-    report["sets"] = {d.name: {k: [int((d.valid & (d.kinds == k)).sum()), int((d.solved & (d.kinds == k)).sum())]
-                               for k in heldout.KINDS} for d in (inside, unseen)}
     p_in, cpu = scores_of(full, inside)
-    learned = {"full": table(p_in, inside), "cross1_unseen": table(scores_of(load_path(
-        args.weights_dir / "cross1.pt", "cross1"), unseen)[0], unseen)}
+    learned = {"full": table(p_in, inside)}
     if isinstance(full, StackedExpert) and full.memory is not None:
         learned["full_network"] = table(scores_of(without_memory(full), inside)[0], inside)
     report["learned"] = learned
@@ -245,6 +243,10 @@ def main() -> None:
     if args.diagram:
         diagram(args.diagram, bins, f"full: ECE vs MC p (K=16) = {e:.3f}")
 
+    unseen = heldout.build("unseen", jobs=args.jobs, max_tasks=args.unseen_tasks or max_tasks)
+    report["sets"] = {d.name: {k: [int((d.valid & (d.kinds == k)).sum()), int((d.solved & (d.kinds == k)).sum())]
+                               for k in heldout.KINDS} for d in (inside, unseen)}
+    learned["cross1_unseen"] = table(scores_of(load_path(args.weights_dir / "cross1.pt", "cross1"), unseen)[0], unseen)
     if args.pass_every:
         cache = load(args.cache_dir) if args.cache_dir.exists() else None
         rows = {t: i for i, t in enumerate(cache.task_ids)} if cache else {}

@@ -3,8 +3,8 @@
 Labels near a solution depend on the exact physics build (PHYRE is chaotic there), so a cache whose
 shards came from two builds would train a model on a blend of two simulators without saying so. The
 identity is the engine's name (`sim.phyre.rollout.ENGINE`), and for the native core its package
-version, the Box2D version it reports and a hash of the compiled extension (a rebuild from other
-sources changes it). Caches refuse to mix identities, and no cache is built on the pybox2d fallback
+version and summary (which names the Box2D it is built on), the Box2D version it reports and a hash
+of the compiled extension (a rebuild from other sources changes it). Caches refuse to mix identities, and no cache is built on the pybox2d fallback
 unless that engine is asked for by name.
 """
 
@@ -35,7 +35,7 @@ def engine_identity() -> dict[str, str]:
     from phyre_native import _core
 
     return {"engine": name, "package": f"{NATIVE_PACKAGE} {_version(NATIVE_PACKAGE)}",
-            "box2d": ".".join(str(v) for v in phyre_native.BOX2D_VERSION),
+            "source": _summary(NATIVE_PACKAGE), "box2d": ".".join(str(v) for v in phyre_native.BOX2D_VERSION),
             "build": hashlib.sha256(Path(_core.__file__).read_bytes()).hexdigest()[:16]}
 
 
@@ -44,6 +44,13 @@ def _version(package: str) -> str:
         return metadata.version(package)
     except metadata.PackageNotFoundError:
         return "unknown"
+
+
+def _summary(package: str) -> str:
+    try:
+        return metadata.metadata(package)["Summary"] or ""
+    except metadata.PackageNotFoundError:
+        return ""
 
 
 def engine_tag(identity: dict[str, str] | None = None) -> str:

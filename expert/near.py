@@ -68,13 +68,16 @@ def _shard(task_ids: tuple[str, ...], rows: np.ndarray, centres: list[np.ndarray
 
 
 def solving_actions(cache_dir: Path, task_ids: tuple[str, ...] | None = None) -> dict[int, np.ndarray]:
-    """Row -> the solving actions (k x 3) of the cache's shared-set shards, for tasks with any."""
-    statuses = load(cache_dir)
+    """Row -> the solving actions (k x 3) of the cache (shared-set and earlier near-solution shards alike),
+    for tasks with any."""
+    statuses, near = load(cache_dir), load_near(cache_dir)
     keep = None if task_ids is None else set(statuses.rows(task_ids).tolist())
+    found = near.statuses == SOLVED
     out = {}
-    for row in np.flatnonzero((statuses.statuses == SOLVED).any(1)):
+    for row in np.union1d(np.flatnonzero((statuses.statuses == SOLVED).any(1)), near.rows[found]):
         if keep is None or int(row) in keep:
-            out[int(row)] = statuses.actions[statuses.statuses[row] == SOLVED]
+            out[int(row)] = np.concatenate([statuses.actions[statuses.statuses[row] == SOLVED],
+                                            near.actions[found & (near.rows == row)]])
     return out
 
 
@@ -82,8 +85,8 @@ def build(cache_dir: Path = DEFAULT_CACHE_DIR, per_task: int = 64, jobs: int = 1
           progress: bool = True, engine: str | None = None, task_ids: tuple[str, ...] | None = None) -> int:
     """Simulate the missing near-solution shards of one round; returns the shards written.
 
-    Centres: the solving actions the cache holds when the round starts (for `task_ids` only, if
-    given). `engine`: see `expert.cache.claim`.
+    Centres: the solving actions the cache holds when the round starts, earlier rounds' included
+    (for `task_ids` only, if given). `engine`: see `expert.cache.claim`.
     """
     tag = engine_tag(claim(cache_dir, engine)["engine"])
     ids = all_task_ids()

@@ -24,7 +24,7 @@ def test_a_new_cache_records_the_running_engine(tmp_path: Path) -> None:
     meta = json.loads((tmp_path / "meta.json").read_text())
     assert meta["engine"] == engine_identity()
     assert meta["engine"]["engine"] == "native"  # the default engine, with its build
-    assert {"package", "box2d", "build"} <= set(meta["engine"])
+    assert {"package", "source", "box2d", "build"} <= set(meta["engine"])
 
 
 def test_a_cache_of_another_build_is_refused(tmp_path: Path) -> None:
