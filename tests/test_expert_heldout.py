@@ -46,3 +46,17 @@ def test_training_perturbations_use_their_own_seeds() -> None:
     train, _, _ = near.perturb(centres, 40, (near.NEAR_SEED, 0, 3))
     held, _ = heldout.around("in-sample", TASK, centres)
     assert not np.isin(train[:, 0], held[:, 0]).any()
+
+
+def test_the_quality_table_leaves_invalid_actions_out() -> None:
+    from benchmarks.expert_quality import table
+
+    kinds = np.array(["uniform"] * 4 + ["near-0.03"] * 4)
+    solved = np.array([1, 0, 0, 0, 1, 1, 0, 0], bool)
+    valid = np.array([1, 1, 1, 0, 1, 1, 1, 0], bool)  # the INVALID ones score high and never solve
+    p = np.array([0.9, 0.1, 0.2, 0.99, 0.6, 0.3, 0.4, 0.99])
+    data = heldout.HeldOut("t", tuple(["a"] * 4 + ["b"] * 4), kinds, np.zeros((8, 3)), valid, solved)
+    t = table(p, data)
+    assert t["uniform"] == 1.0  # 0.9 above 0.1 and 0.2; the INVALID 0.99 would have made no difference here
+    assert t["near-0.03"] == 0.5  # 0.6 > 0.4 but 0.3 < 0.4; with the INVALID 0.99 counted it would be 0.25
+    assert t["per_task"] == 0.75 and "policy" not in t
