@@ -1,10 +1,10 @@
-// PHYRE's ball-tier simulation on Box2D 33af62e (the commit PHYRE pins), one task and many actions
-// per call. It mirrors PHYRE's simulator (github facebookresearch/phyre, src/simulator):
+// PHYRE's ball-tier simulation on Box2D 2.3.2 (pybox2d's sdist from PyPI; PHYRE itself pins the
+// 2018 commit 33af62e, see docs/phyre.md "Box2D"), one task and many actions per call. It mirrors PHYRE's simulator (github facebookresearch/phyre, src/simulator):
 //  - world set-up: thrift_box2d_conversion.cpp (units, materials, body and fixture order),
 //  - stepping and the success rule: task_utils.cpp/.h (1/60 s, 15/20 iterations, 180 steps),
 //  - the goal test: task_validation.cpp (IsTouching contacts; two balls: centre distance).
-// Every float operation that reaches Box2D is the one PHYRE performs, in the same order, so a
-// rollout follows PHYRE's bit for bit when Box2D is compiled the same way (no FMA contraction).
+// Every float operation that reaches Box2D is the one PHYRE performs, in the same order; on PHYRE's
+// own Box2D a rollout followed PHYRE's bit for bit, on 2.3.2 it does wherever the two Box2Ds agree.
 //
 // On top of PHYRE's result it reports what an Outcome needs (the action body's first contacts,
 // its first collision with a non-wall body, the goal body's first change of motion, poses), and

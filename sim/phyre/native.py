@@ -1,4 +1,4 @@
-"""PHYRE's world on the native core (package `vaora-phyre-native`): Box2D at the commit PHYRE pins.
+"""PHYRE's world on the native core (package `vaora-phyre-native`): Box2D 2.3.2 from PyPI.
 
 The core (native/src/phyre_core.cpp) builds PHYRE's world from the scene's arrays, steps it with
 PHYRE's settings, applies PHYRE's goal and 180-step rule, and returns plain arrays; this module
