@@ -6,7 +6,8 @@ Usage: python benchmarks/fidelity_vtools.py [--dev PLACEMENTS.jsonl] [--limit N]
 The dev set holds 5,763 human placements in the 18 Original levels, each replayed by the original
 engine (`illegal`, `success`; 20 s; docs/vtools.md "The human placements and the test fixture").
 Without --dev it reads `vtools_dev.jsonl` from `$VAORA_VTOOLS_DEV`, else `tests/data/vtools_placements.jsonl`
-(the small sample the tests use). We run each through `VToolsEnvironment.simulate` and print,
+(the small sample the tests use); the levels come from the folder `VAORA_VTOOLS_LEVELS` names
+(docs/vtools.md "Levels"). We run each through `VToolsEnvironment.simulate` and print,
 per level and overall: status agreement over SOLVED / NOT_SOLVED / INVALID, the share of the
 engine's successes we reproduce, of its failures, and of its illegal placements. The last line is
 one JSON object with the totals, machine, versions and commit.
