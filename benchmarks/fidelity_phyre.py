@@ -37,8 +37,9 @@ import sim.phyre.rollout as rollout  # noqa: E402
 from sim.phyre.tasks import all_task_ids  # noqa: E402
 
 # The development set (docs/phyre.md): JSONL rows of actions simulated by the real PHYRE, named by --data
-# or $VAORA_PHYRE_DEV.
-DEFAULT_DATA = os.environ.get("VAORA_PHYRE_DEV")
+# or $VAORA_PHYRE_DEV, else shared/reference/phyre_dev.jsonl beside the checkout when it is there.
+BESIDE = Path(__file__).resolve().parents[2] / "shared" / "reference" / "phyre_dev.jsonl"
+DEFAULT_DATA = os.environ.get("VAORA_PHYRE_DEV") or (BESIDE if BESIDE.is_file() else None)
 SEED = 20261219  # the official comparison's actions (uniform draws and solution noise)
 
 
@@ -130,7 +131,8 @@ def official(pool: ProcessPoolExecutor, python: str, uniform: int, near: int) ->
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--data", type=Path, default=DEFAULT_DATA, help="the dev set's JSONL (default $VAORA_PHYRE_DEV)")
+    parser.add_argument("--data", type=Path, default=DEFAULT_DATA,
+                        help="the dev set's JSONL (default $VAORA_PHYRE_DEV, else the one beside the checkout)")
     parser.add_argument("--workers", type=int, default=os.cpu_count() or 1)
     parser.add_argument("--limit", type=int, default=0, help="use only the first N dev-set lines")
     parser.add_argument("--engine", choices=rollout.ENGINES, default=None, help="default: native when installed")

@@ -3,9 +3,7 @@
 from __future__ import annotations
 
 import io
-import json
 import re
-from pathlib import Path
 
 import pytest
 from PIL import Image
@@ -15,8 +13,9 @@ from service.feedback import INVALID_REASONS, feedback
 from sim.coords import ImageFrame
 from sim.labels import scene_label
 from sim.outcome import SimulationStatus
+from reference import phyre_reference
 
-REFERENCE = json.loads((Path(__file__).parent / "data" / "phyre_reference.json").read_text())
+REFERENCE = phyre_reference()
 SOLVED = REFERENCE["solutions"][1]  # 00001:050: the ball's first contact is a scene body
 INVALID = REFERENCE["sample"][0]  # occludes_scene_body
 NOT_SOLVED = ("00000:000", [80, 120, 12])  # hits the green ball, which rolls on past the blue one

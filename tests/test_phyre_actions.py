@@ -2,9 +2,6 @@
 
 from __future__ import annotations
 
-import json
-from pathlib import Path
-
 import pytest
 
 from sim.errors import BadActionError
@@ -12,8 +9,9 @@ from sim.phyre.actions import (
     OCCLUDES_BODY, OUT_OF_RANGE, OUTSIDE_SCENE, Ball, map_action, map_normalized, map_pixel, occluded_body,
 )
 from sim.phyre.tasks import load_scene
+from reference import phyre_reference
 
-REFERENCE = json.loads((Path(__file__).parent / "data" / "phyre_reference.json").read_text())
+REFERENCE = phyre_reference()
 
 
 def test_quantisation_truncates_position_and_rounds_radius_half_to_even() -> None:

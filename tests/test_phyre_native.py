@@ -2,10 +2,7 @@
 
 from __future__ import annotations
 
-import json
-import os
 from functools import cache
-from pathlib import Path
 
 import pytest
 
@@ -15,13 +12,9 @@ import sim.phyre.native as native
 import sim.phyre.rollout as rollout
 from sim.phyre.actions import map_action
 from sim.phyre.tasks import load_scene
+from reference import phyre_dev_rows, phyre_reference
 
-DATA = Path(__file__).parent / "data"
-REFERENCE = json.loads((DATA / "phyre_reference.json").read_text())
-# The development set (actions the real PHYRE simulated, docs/phyre.md), read where VAORA_PHYRE_DEV
-# names it (default: shared/reference/phyre_dev.jsonl in the folder beside the checkout).
-DEV_SETTING = "VAORA_PHYRE_DEV"
-DEV_DEFAULT = Path(__file__).resolve().parents[2] / "shared" / "reference" / "phyre_dev.jsonl"
+REFERENCE = phyre_reference()
 # The templates where Box2D builds part ways most with PHYRE's (pybox2d 2.3.10 missed most there).
 HARDEST = ("00000", "00004", "00010", "00018", "00021")
 ENGINE = native.NativeEngine()
@@ -30,11 +23,7 @@ ENGINE = native.NativeEngine()
 @cache
 def regression_rows() -> tuple[dict, ...]:
     """The dev set's known and perturbed solutions on the hardest templates, with PHYRE's results."""
-    path = Path(os.environ.get(DEV_SETTING) or DEV_DEFAULT)
-    if not path.is_file():
-        pytest.fail(f"the PHYRE dev set is not at {path}: set {DEV_SETTING} to phyre_dev.jsonl")
-    rows = (json.loads(line) for line in path.read_text().splitlines() if line.strip())
-    return tuple(r for r in rows if r["task_id"][:5] in HARDEST and r["source"] != "uniform")
+    return tuple(r for r in phyre_dev_rows() if r["task_id"][:5] in HARDEST and r["source"] != "uniform")
 
 
 def _status(run: rollout.Rollout) -> str:

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import json
-from pathlib import Path
 
 import pytest
 
@@ -14,8 +13,9 @@ import sim.phyre.world as world
 from sim.labels import LABEL_CELLS, WHOLE_SCENE
 from sim.outcome import Outcome, SimulationStatus
 from sim.phyre.rollout import run
+from reference import phyre_reference
 
-REFERENCE = json.loads((Path(__file__).parent / "data" / "phyre_reference.json").read_text())
+REFERENCE = phyre_reference()
 ENV = sim.get("phyre")
 
 
