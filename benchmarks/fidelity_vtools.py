@@ -5,8 +5,8 @@ Usage: python benchmarks/fidelity_vtools.py [--dev PLACEMENTS.jsonl] [--limit N]
 
 The dev set holds 5,763 human placements in the 18 Original levels, each replayed by the original
 engine (`illegal`, `success`; 20 s; docs/vtools.md "The human placements and the test fixture").
-Without --dev it reads `vtools_dev.jsonl` from `$VAORA_VTOOLS_DEV`, else `tests/data/vtools_placements.jsonl`
-(the small sample the tests use); the levels come from the folder `VAORA_VTOOLS_LEVELS` names
+Without --dev it reads `vtools_dev.jsonl` from `$VAORA_VTOOLS_DEV`, else from shared/reference/ in the
+folder beside the checkout; the levels come from the folder `VAORA_VTOOLS_LEVELS` names
 (docs/vtools.md "Levels"). We run each through `VToolsEnvironment.simulate` and print,
 per level and overall: status agreement over SOLVED / NOT_SOLVED / INVALID, the share of the
 engine's successes we reproduce, of its failures, and of its illegal placements. The last line is
@@ -32,7 +32,7 @@ import pymunk  # noqa: E402
 from sim.vtools import ENGINES, VToolsEnvironment  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
-DEV = Path(os.environ.get("VAORA_VTOOLS_DEV") or ROOT / "tests" / "data" / "vtools_placements.jsonl")
+DEV = Path(os.environ.get("VAORA_VTOOLS_DEV") or ROOT.parent / "shared" / "reference" / "vtools_dev.jsonl")
 AIM_AGREEMENT = 0.985  # the project's aim: status agreement, illegal placements included
 AIM_SUCCESSES = 0.95  # the project's aim: share of the engine's successes reproduced
 

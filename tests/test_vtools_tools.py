@@ -2,17 +2,14 @@
 
 from __future__ import annotations
 
-import json
-from pathlib import Path
-
 import pytest
 
 from sim.vtools.tools import IN_BLOCK_ZONE, OCCLUDES_BODY, OUTSIDE_SCENE, placement_error, tool_body
 from sim.vtools.scenes import scene
+from reference import vtools_placements
 
 # Every illegal human placement and eight legal ones per level, as the original engine judged them
 # (docs/vtools.md "The human placements and the test fixture").
-PLACEMENTS = Path(__file__).resolve().parent / "data" / "vtools_placements.jsonl"
 
 # (level, tool, x, y, reason): each verdict is the original engine's (main.js checkCollision,
 # run under node): touching counts as overlapping, as in Chipmunk 6's SAT.
@@ -38,7 +35,7 @@ def test_placement_cases(task_id: str, tool: str, x: float, y: float, reason: st
 
 
 def test_human_placements_legality_matches_the_original_engine() -> None:
-    rows = [json.loads(line) for line in PLACEMENTS.read_text().splitlines() if line.strip()]
+    rows = vtools_placements()
     wrong = [r for r in rows if (placement_error(r["level"], r["tool"], *r["pos"]) is not None) != r["illegal"]]
     assert len(rows) == 207 and sum(r["illegal"] for r in rows) == 63 and not wrong
 
