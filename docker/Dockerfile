@@ -21,8 +21,10 @@ RUN if [ -f /tmp/wheels/ca.crt ]; then /opt/build/bin/pip config --global set gl
 FROM ${BASE} AS node
 RUN apt-get update && apt-get install -y --no-install-recommends npm && rm -rf /var/lib/apt/lists/*
 WORKDIR /src
+COPY docker/wheels/ /tmp/wheels/
 COPY package.json package-lock.json ./
-RUN npm ci --ignore-scripts --no-audit --no-fund
+RUN if [ -f /tmp/wheels/ca.crt ]; then npm config set cafile /tmp/wheels/ca.crt; fi \
+    && npm ci --ignore-scripts --no-audit --no-fund
 
 FROM ${BASE}
 
