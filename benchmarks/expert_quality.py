@@ -38,8 +38,8 @@ from expert import heldout  # noqa: E402
 from expert.cache import DEFAULT_CACHE_DIR, SOLVED, UNKNOWN, action_set, load, status_of  # noqa: E402
 from expert.eval import auccess  # noqa: E402
 from expert.mc import jittered  # noqa: E402
-from expert.scorer import load_path  # noqa: E402
 from expert.validity import valid_mask  # noqa: E402
+from expert.weights import load_path  # noqa: E402
 from sim.phyre.tasks import load_scene, split_task_ids  # noqa: E402
 
 RANK_SIZE = 10_000

@@ -26,7 +26,7 @@ import torch
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from expert import HYBRID_K, MC_K, HybridExpert, load_path, mc_p_success  # noqa: E402
-from expert.scorer import weights_path  # noqa: E402
+from expert.weights import weights_path  # noqa: E402
 from sim.phyre.tasks import TEMPLATES, all_task_ids  # noqa: E402
 
 SEED = 20261214

@@ -5,7 +5,7 @@ Starts `vaora serve` on a free loopback port (or uses --url), then measures with
 * step: one POST /reward of STEP completions (64 tasks x 8 samples), fresh actions every repeat so no
   outcome is cached from an earlier repeat. Two kinds of step: `unique` (8 different actions per task)
   and `grpo` (8 samples drawing from 4 actions per task, as a GRPO group repeats itself).
-* inproc: the same step scored by the same worker pool (`service.app.build_pool`, same workers) with
+* inproc: the same step scored by the same worker pool (`service.http.app.build_pool`, same workers) with
   no HTTP in between, interleaved with the HTTP repeats; `http_over_inproc_throughput` is the ratio of
   the two throughputs (1.0 = no overhead, 0.9 = 10% overhead).
 * concurrency: C clients each posting groups of --group completions for --seconds; completions/s and
@@ -98,7 +98,7 @@ def start_server(workers: int, expert: str) -> tuple[str, subprocess.Popen]:
         "VAORA_LOG_LEVEL": "WARNING",
     }
     proc = subprocess.Popen(
-        [sys.executable, "-m", "service.cli", "serve"],
+        [sys.executable, "-m", "service", "serve"],
         cwd=ROOT,
         env=env,
         stdout=subprocess.DEVNULL,
@@ -130,8 +130,9 @@ async def http_step(client: httpx.AsyncClient, items: list[dict]) -> float:
 
 def inproc_step(pool: object, items: list[dict]) -> float:
     """Seconds for the same step on a worker pool in this process (no HTTP)."""
-    from service.edge import Limits, reward_job
-    from service.schemas import RewardItemIn
+    from service.http.edge.reward import reward_job
+    from service.http.edge.types import Limits
+    from service.http.schemas import RewardItemIn
     from service.settings import Settings
 
     limits = Limits.of(Settings())
@@ -228,7 +229,7 @@ def main() -> None:
     )
     args = parser.parse_args()
 
-    from service.app import build_pool
+    from service.http.app import build_pool
     from service.settings import Settings
 
     # The in-process reference: the same kind of pool (same workers), idle while HTTP runs.

@@ -47,7 +47,8 @@ class _Bar:
 
 def _local(lines: list[str], warm: list[str]) -> float:
     """Items per second on the local WorkerPool, one worker process."""
-    from service.pool import PoolConfig, WorkerPool
+    from service.pool.pool import WorkerPool
+    from service.pool.state import PoolConfig
 
     pool = WorkerPool(simulate_line, _error_value, PoolConfig(1, 60.0, 120.0, len(lines) + len(warm), 64))
     pool.start()
@@ -62,7 +63,7 @@ def _local(lines: list[str], warm: list[str]) -> float:
 
 def _ray(address: str, lines: list[str], warm: list[str]) -> float:
     """Items per second through the Ray batch runner on the cluster at `address`."""
-    from service import ray_batch
+    from service.pool import ray_batch
 
     work = ray_batch.Work(simulate_line, _error_value)
     out: list[object] = []
@@ -92,7 +93,7 @@ def main() -> int:
     args = parser.parse_args()
     from ray_testing import two_node_cluster
 
-    from service.ray_cluster import connect, disconnect
+    from service.pool.ray_cluster import connect, disconnect
 
     lines, warm = _lines(args.items, args.seed), _lines(200, args.seed + 1)
     load = os.getloadavg()[0]

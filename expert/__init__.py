@@ -4,10 +4,10 @@ from __future__ import annotations
 
 from expert.hybrid import HYBRID_K, HYBRID_PRIOR, HybridExpert
 from expert.mc import MC_K, MC_SIGMA, MonteCarloExpert, mc_p_success
-from expert.scorer import ACTION_SPACES, ENVS, SPLITS, Expert, load, load_path, normalized_actions
+from expert.scorer import Expert
+from expert.weights import ENVS, SPLITS, load, load_path
 
 __all__ = [
-    "ACTION_SPACES",
     "ENVS",
     "MC_K",
     "MC_SIGMA",
@@ -20,5 +20,4 @@ __all__ = [
     "load",
     "load_path",
     "mc_p_success",
-    "normalized_actions",
 ]

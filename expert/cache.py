@@ -166,7 +166,7 @@ def build(cache_dir: Path = DEFAULT_CACHE_DIR, actions_per_task: int = 256, jobs
     Resumable: finished shards are on disk (written atomically) and are skipped. Returns the
     number of shards written by this call. `max_shards` limits the cache to the first shards of
     the fill order (for tests and partial caches). `executor` runs the shards (default: `jobs`
-    local processes; `service.ray_cluster.RayExecutor` runs them on a Ray cluster), `jobs` at a time.
+    local processes; `service.pool.ray_cluster.RayExecutor` runs them on a Ray cluster), `jobs` at a time.
     """
     if actions_per_task > ACTION_SET_SIZE:
         raise ValueError(f"actions_per_task must be <= {ACTION_SET_SIZE}")

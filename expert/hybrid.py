@@ -21,8 +21,8 @@ from typing import Any
 import numpy as np
 
 from expert.mc import MC_SEED, MC_SIGMA, solved_copies
-from expert.scorer import normalized_actions
 from expert.validity import valid_mask
+from sim.phyre.actions import normalized_actions
 from sim.phyre.tasks import load_scene
 
 HYBRID_K = 4  # rollouts per action

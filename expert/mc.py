@@ -14,8 +14,8 @@ from collections.abc import Sequence
 import numpy as np
 
 from expert.cache import SOLVED, statuses_of
-from expert.scorer import normalized_actions
 from expert.validity import valid_mask
+from sim.phyre.actions import normalized_actions
 from sim.phyre.tasks import load_scene
 
 MC_SIGMA = 0.02  # jitter std in normalised units; 0.02 * 255 = 5.1 px, 0.02 * 30 = 0.6 px radius

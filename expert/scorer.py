@@ -1,4 +1,4 @@
-"""The expert the service calls: `load(split)` -> `Expert`, whose `p_success` scores actions of a task.
+"""The pixel expert: `Expert.p_success` scores actions of a task (loaded by `expert.weights.load`).
 
 `p_success(task_id, actions, action_space, block)` is the one interface the service uses (the Monte-Carlo
 expert, `expert.mc.MonteCarloExpert`, has the same): actions in either PHYRE action space, validity
@@ -9,41 +9,17 @@ decided here once, and each p a function of (task, action) alone, never of what 
 from __future__ import annotations
 
 from collections import OrderedDict
-from functools import cache
-from pathlib import Path
 
 import numpy as np
 import torch
 
 from expert.fast import in_passes, pixel_logits
-from expert.model import ExpertNet, SceneFeatures, load_checkpoint, observation
+from expert.model import ExpertNet, SceneFeatures, observation
 from expert.validity import valid_mask
-from sim.errors import BadActionError
-from sim.phyre.actions import pixel_to_normalized
+from sim.phyre.actions import normalized_actions
 from sim.phyre.tasks import load_scene
 
-WEIGHTS_DIR = Path(__file__).parent / "weights"
-SPLITS = ("full", "cross1", "cross2", "cross3")  # the shipped checkpoints (paper: full and three splits)
 FEATURE_CACHE_SIZE = 512  # encoded scenes kept per Expert (LRU); ~100 KB each
-ENVS = ("phyre",)  # the environments the shipped experts are trained on
-# `normalized`: PHYRE's [0, 1]^3; `pixel`: the prompt's [x, y, r] in image pixels (y down, r in 2..32).
-ACTION_SPACES = ("normalized", "pixel")
-
-
-def normalized_actions(actions: np.ndarray, action_space: str = "normalized") -> np.ndarray:
-    """N x 3 actions of either action space as PHYRE-normalised actions (float64).
-
-    Raises:
-        sim.errors.BadActionError: an unknown action space, or rows that are not [x, y, r].
-    """
-    if action_space not in ACTION_SPACES:
-        raise BadActionError(
-            f"unknown action_space {action_space!r}; known: {', '.join(ACTION_SPACES)}", field="action_space"
-        )
-    arr = np.asarray(actions, dtype=np.float64)
-    if arr.ndim != 2 or arr.shape[1] != 3:
-        raise BadActionError("actions: each must be [x, y, r]", field="actions")
-    return arr if action_space == "normalized" else pixel_to_normalized(arr)
 
 
 class Expert:
@@ -92,27 +68,3 @@ class Expert:
         p = in_passes(chosen, lambda part: torch.sigmoid(pixel_logits(self.model, feats, part) + offset))
         out[valid] = p.double().cpu().numpy()
         return out
-
-
-def weights_path(split: str) -> Path:
-    """Path of a shipped checkpoint; unknown splits raise ValueError naming the known ones."""
-    if split not in SPLITS:
-        raise ValueError(f"unknown expert split {split!r}; known: {', '.join(SPLITS)}")
-    return WEIGHTS_DIR / f"{split}.pt"
-
-
-@cache
-def load(split: str = "full", device: str = "cpu") -> Expert:
-    """The shipped expert of a split (full, cross1, cross2, cross3), loaded once per process."""
-    return load_path(weights_path(split), split, device)
-
-
-def load_path(path: Path, split: str = "custom", device: str = "cpu") -> Expert:
-    """An expert from any checkpoint file (not cached); stacked checkpoints give a `StackedExpert`."""
-    from expert import stacked
-
-    raw = torch.load(path, map_location=device, weights_only=True)
-    if raw.get("kind") == stacked.KIND:
-        return stacked.load(raw, split, device)
-    model, data = load_checkpoint(path, device)
-    return Expert(model, float(data["logit_offset"]), split, device)

@@ -25,6 +25,7 @@ from expert.model import ExpertNet, ModelConfig, SceneFeatures, observation
 from expert.objects import SceneArrays, scene_arrays
 from expert.objnet import ObjectConfig, ObjectNet
 from expert.validity import valid_mask
+from sim.phyre.actions import normalized_actions
 from sim.phyre.tasks import TEMPLATES, load_scene
 
 KIND = "stacked-objects"
@@ -104,8 +105,6 @@ class StackedExpert:
         self, task_id: str, actions: np.ndarray, action_space: str = "normalized", block: int | None = None
     ) -> np.ndarray:
         """Success probabilities (N, float64); INVALID actions get 0.0 (as `expert.scorer.Expert.p_success`)."""
-        from expert.scorer import normalized_actions
-
         actions = normalized_actions(actions, action_space)
         out = np.zeros(len(actions), dtype=np.float64)
         valid = valid_mask(load_scene(task_id), np.nan_to_num(actions, nan=-1.0))

@@ -53,7 +53,7 @@ def draw(cols: np.ndarray, q: np.ndarray, k: int, seed: int) -> np.ndarray:
 
 def _shard(task_ids: tuple[str, ...], rows: np.ndarray, weights: str, per_task: int, candidates: int,
            round_: int) -> dict:
-    from expert.scorer import load_path
+    from expert.weights import load_path
 
     torch.set_num_threads(1)
     expert = load_path(Path(weights))

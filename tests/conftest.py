@@ -85,12 +85,12 @@ class Server:
 
 
 def start_server(log_dir: Path, **settings: str) -> Server:
-    """Start `python -m service.cli serve` with TEST_SETTINGS plus `settings` (VAORA_* names); wait."""
+    """Start `python -m service serve` with TEST_SETTINGS plus `settings` (VAORA_* names); wait."""
     port = free_port()
     log = log_dir / f"serve-{port}.log"
     env = {**os.environ, **TEST_SETTINGS, **settings, "VAORA_HOST": "127.0.0.1", "VAORA_PORT": str(port)}
     process = subprocess.Popen(
-        [sys.executable, "-m", "service.cli", "serve"],
+        [sys.executable, "-m", "service", "serve"],
         cwd=ROOT,
         env=env,
         stdout=subprocess.DEVNULL,

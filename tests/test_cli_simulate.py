@@ -22,7 +22,7 @@ def test_simulate_command(tmp_path: Path) -> None:
     src.write_text("\n".join(line if isinstance(line, str) else json.dumps(line) for line in lines) + "\n")
     out = tmp_path / "out.jsonl"
     proc = subprocess.run(
-        [sys.executable, "-m", "service.cli", "simulate", "--input", str(src), "--output", str(out), "--workers", "2"],
+        [sys.executable, "-m", "service", "simulate", "--input", str(src), "--output", str(out), "--workers", "2"],
         capture_output=True, text=True, check=True,
     )
     rows = [json.loads(x) for x in out.read_text().splitlines()]
@@ -39,5 +39,5 @@ def test_simulate_command(tmp_path: Path) -> None:
 
 
 def test_missing_arguments_exit_nonzero() -> None:
-    proc = subprocess.run([sys.executable, "-m", "service.cli", "simulate"], capture_output=True, text=True)
+    proc = subprocess.run([sys.executable, "-m", "service", "simulate"], capture_output=True, text=True)
     assert proc.returncode == 2 and "--input" in proc.stderr

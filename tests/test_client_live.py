@@ -38,7 +38,7 @@ def _free_port() -> int:
 @pytest.fixture(scope="module")
 def url(tmp_path_factory: pytest.TempPathFactory) -> Iterator[str]:
     probe = subprocess.run(
-        [sys.executable, "-m", "service.cli", "serve", "--help"], cwd=ROOT, capture_output=True, text=True
+        [sys.executable, "-m", "service", "serve", "--help"], cwd=ROOT, capture_output=True, text=True
     )
     if probe.returncode != 0:
         pytest.skip("`vaora serve` is not there yet")
@@ -46,7 +46,7 @@ def url(tmp_path_factory: pytest.TempPathFactory) -> Iterator[str]:
     log = tmp_path_factory.mktemp("live") / "serve.log"
     env = {**os.environ, "VAORA_HOST": "127.0.0.1", "VAORA_PORT": str(port), "VAORA_WORKERS": "2"}
     server = subprocess.Popen(
-        [sys.executable, "-m", "service.cli", "serve"],
+        [sys.executable, "-m", "service", "serve"],
         cwd=ROOT,
         env=env,
         stdout=subprocess.DEVNULL,

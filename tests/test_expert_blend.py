@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 
 from expert import stacked
-from expert.scorer import WEIGHTS_DIR, load_path
-from service.cli import main as cli_main
+from expert.weights import WEIGHTS_DIR, load_path
+from service.commands.main import main as cli_main
 
 TASK = "00002:017"
 ACTIONS = np.random.default_rng(7).uniform(size=(400, 3))

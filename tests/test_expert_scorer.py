@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 import expert
-from expert.scorer import SPLITS, load_path, weights_path
+from expert.weights import SPLITS, load_path, weights_path
 from sim.phyre.tasks import PAPER_TEST_TEMPLATES, split_task_ids
 
 DEV = json.loads((Path(__file__).parent / "data/expert_dev_actions.json").read_text())["tasks"]

@@ -16,9 +16,9 @@ from expert.cache import NOT_SOLVED, SOLVED, action_set
 from expert.model import ExpertNet, ModelConfig, save_checkpoint
 from expert.objects import FAR, SceneArrays, relations, scene_arrays
 from expert.objnet import NEAREST, ObjectConfig, ObjectNet, select
-from expert.scorer import load_path
 from expert.stacked_train import StackedConfig, train_stacked
 from expert.validity import valid_mask
+from expert.weights import load_path
 from sim.phyre.tasks import all_task_ids, load_scene
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))

@@ -39,7 +39,7 @@ def cluster() -> Iterator[object]:
 
 def _vaora(*args: str, timeout: float = 400) -> subprocess.CompletedProcess:
     run = subprocess.run(
-        [sys.executable, "-m", "service.cli", *args],
+        [sys.executable, "-m", "service", *args],
         cwd=ROOT,
         capture_output=True,
         text=True,
@@ -162,7 +162,7 @@ def test_a_worker_killed_mid_batch_loses_nothing(cluster, tmp_path: Path) -> Non
         [
             sys.executable,
             "-m",
-            "service.cli",
+            "service",
             "simulate",
             "--input",
             str(sim_in),
@@ -195,7 +195,7 @@ SHARDS = 6
 
 
 def test_expert_cache_on_the_cluster_is_the_local_cache_and_resumes(cluster, tmp_path: Path) -> None:
-    from service.ray_cluster import RayExecutor
+    from service.pool.ray_cluster import RayExecutor
 
     local, remote = tmp_path / "local", tmp_path / "ray"
     cache.build(local, jobs=1, max_shards=SHARDS, progress=False, **TINY)
@@ -233,7 +233,7 @@ def test_ray_local_starts_and_stops_its_own_cluster(files: dict[str, Path], ray_
         [
             sys.executable,
             "-m",
-            "service.cli",
+            "service",
             "simulate",
             "--input",
             str(files["sim"]),

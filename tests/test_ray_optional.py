@@ -12,8 +12,8 @@ from pathlib import Path
 from hypothesis import given
 from hypothesis import strategies as st
 
-from service.ray_batch import chunks_by_key
-from service.resume import resume_point, skip_answered
+from service.commands.resume import resume_point, skip_answered
+from service.pool.ray_batch import chunks_by_key
 
 ROOT = Path(__file__).resolve().parents[1]
 LINES = [
@@ -33,10 +33,10 @@ def test_the_default_install_never_imports_ray(tmp_path: Path) -> None:
     source.write_text("\n".join(LINES) + "\n")
     code = f"""
 import sys
-from service.app import build_pool, create_app
-from service.cli import build_parser, main
+from service.http.app import build_pool, create_app
+from service.commands.main import build_parser, main
 from service.settings import Settings
-import service.ray_batch, service.ray_cluster, service.ray_pool, expert.cli  # importable, yet no ray
+import service.pool.ray_batch, service.pool.ray_cluster, service.pool.ray_pool, service.commands.expert  # importable, yet no ray
 build_parser()
 create_app(Settings())
 assert main(["simulate", "--input", {str(source)!r}, "--output", {str(tmp_path / "out.jsonl")!r},
@@ -55,7 +55,7 @@ def test_without_the_extra_ray_is_a_clear_error(tmp_path: Path) -> None:
     code = f"""
 import sys
 sys.modules["ray"] = None  # as if Ray were not installed: `import ray` raises ImportError
-from service.cli import main
+from service.commands.main import main
 print(main(["simulate", "--input", {str(source)!r}, "--output", {str(tmp_path / "out.jsonl")!r}, "--ray", "local"]))
 print(main(["reward", "--input", {str(source)!r}, "--output", {str(tmp_path / "out2.jsonl")!r}, "--ray"]))
 print(main(["serve", "--backend", "ray", "--ray-address", "local"]))
@@ -72,7 +72,7 @@ def test_workers_and_ray_together_are_refused(tmp_path: Path) -> None:
         [
             sys.executable,
             "-m",
-            "service.cli",
+            "service",
             "simulate",
             "--input",
             "-",
@@ -121,7 +121,7 @@ def test_local_resume_gives_the_whole_run(tmp_path: Path) -> None:
     base = [
         sys.executable,
         "-m",
-        "service.cli",
+        "service",
         "simulate",
         "--input",
         str(source),

@@ -34,7 +34,7 @@ def test_reward_command_scores_in_order_and_reports_bad_lines(tmp_path: Path) ->
         [
             sys.executable,
             "-m",
-            "service.cli",
+            "service",
             "reward",
             "--input",
             str(source),
@@ -73,7 +73,7 @@ def test_every_flag_is_a_setting_and_env_vars_are_read(monkeypatch) -> None:
 
 def test_serve_refuses_a_bad_setting() -> None:
     run = subprocess.run(
-        [sys.executable, "-m", "service.cli", "serve", "--workers", "0"],
+        [sys.executable, "-m", "service", "serve", "--workers", "0"],
         cwd=ROOT,
         capture_output=True,
         text=True,

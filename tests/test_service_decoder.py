@@ -7,9 +7,9 @@ import json
 
 import pytest
 
-import service.decoder as decoder_module
-from service.decoder import INLINE_BODY_BYTES, Decoder
-from service.edge import Decoded, Limits
+import service.http.decoder as decoder_module
+from service.http.decoder import INLINE_BODY_BYTES, Decoder
+from service.http.edge.types import Decoded, Limits
 from service.settings import Settings
 
 ITEM = {"task_id": "00000:000", "completion": "<action>[80, 120, 12]</action>" + " " * 400, "expert": "none"}

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from service.fairqueue import FairQueue
+from service.pool.fairqueue import FairQueue
 
 
 def test_lanes_take_turns_and_keep_their_order() -> None:

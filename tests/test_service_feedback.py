@@ -12,7 +12,7 @@ import pytest
 from PIL import Image
 
 import sim
-from service.feedback import feedback
+from sim.narration import feedback
 
 TASK = "00000:000"
 PAPER = (Path(__file__).parent / "data" / "paper_traces" / "phyre.txt").read_text()

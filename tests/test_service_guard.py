@@ -11,10 +11,10 @@ from collections.abc import Iterator
 import httpx
 import pytest
 import uvicorn
-
 from conftest import free_port
-from service.app import create_app
-from service.protocol import protocol_with_deadline
+
+from service.http.app import create_app
+from service.http.protocol import protocol_with_deadline
 from service.settings import Settings
 
 KEYS = ("first-key", "second-key")

@@ -8,14 +8,15 @@ from pathlib import Path
 import httpx
 import numpy as np
 import pytest
+from conftest import shipped_split
 from pydantic import ValidationError
 
-from conftest import shipped_split
 from expert.cache import SOLVED, status_of
 from expert.mc import jittered
 from expert.validity import valid_mask
-from service.edge import Decoded, Limits, decode
 from service.errors import ItemError
+from service.http.edge import decode
+from service.http.edge.types import Decoded, Limits
 from service.settings import Settings
 from sim.phyre.tasks import load_scene
 
@@ -127,14 +128,15 @@ def test_bad_hybrid_settings_are_refused(setting: dict) -> None:
 def test_a_chunks_hybrid_items_share_one_learned_pass(monkeypatch: pytest.MonkeyPatch) -> None:
     import expert
     from service.work import run_job
-    from service.work.handlers import _state, prepare_chunk
+    from service.work.reward import prepare_chunk
+    from service.work.state import worker_state
 
     split = shipped_split()
     limits = Limits.of(Settings(expert_split=split))
     pixels = [[128, 30, 10], [60, 200, 20], [100, 40, 8]]
     items = [{"task_id": TASK, "completion": f"<action>{a}</action>", "expert": "hybrid"} for a in pixels]
     jobs = list(decode("reward", json.dumps({"items": items}).encode(), limits).entries)
-    gate = _state().gate
+    gate = worker_state().gate
     model = gate._learned_model(split)
     calls: list[int] = []
     original = model.p_success

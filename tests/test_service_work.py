@@ -4,8 +4,7 @@ from __future__ import annotations
 
 import itertools
 
-from expert.scorer import normalized_actions
-from sim.phyre.actions import map_normalized, map_pixel
+from sim.phyre.actions import map_normalized, map_pixel, normalized_actions
 
 
 def test_pixel_actions_map_to_the_same_ball_and_validity() -> None:

@@ -21,7 +21,7 @@ PASSTHROUGH = "id"  # the one key a line may add to the item's: echoed, never re
 
 def line_job(line: str, model: type, to_job: Callable[[Any], Any]) -> Any:
     """One input line -> its job, or the ItemError of the line."""
-    from service.strict import validate
+    from service.http.strict import validate
 
     try:
         data = json.loads(line, parse_constant=lambda name: float("nan"))
@@ -88,7 +88,7 @@ def run_lines(
     """
     from tqdm import tqdm
 
-    from service.resume import resume_point, skip_answered
+    from service.commands.resume import resume_point, skip_answered
 
     skip = resume_point(args.output) if args.resume else 0
     source = sys.stdin if args.input == "-" else open(args.input, encoding="utf-8")
@@ -116,7 +116,7 @@ def _key(job: Any) -> tuple[str, str]:
 
 def _on_pool(settings: Any, lines: Iterable[str], make_job: Callable[[str], Any],
              emit: Callable[[str, Any], None], bar: Any, expert: bool) -> int:
-    from service.app import build_pool
+    from service.http.app import build_pool
 
     pool = build_pool(settings, expert=expert)
     pool.start()
@@ -137,9 +137,9 @@ def _on_pool(settings: Any, lines: Iterable[str], make_job: Callable[[str], Any]
 
 def _on_ray(address: str, settings: Any, lines: Iterable[str], make_job: Callable[[str], Any],
             emit: Callable[[str, Any], None], bar: Any, expert: bool) -> int:
-    """The same jobs on a Ray cluster (`service.ray_batch`): same functions, same records, same order."""
-    from service import ray_batch
-    from service.app import worker_spec
+    """The same jobs on a Ray cluster (`service.pool.ray_batch`): same functions, same records, same order."""
+    from service.http.app import worker_spec
+    from service.pool import ray_batch
     from service.work import init_worker, pool_error, prepare_chunk, run_job
 
     work = ray_batch.Work(run_job, pool_error, init_worker, (worker_spec(settings, expert),), prepare_chunk)

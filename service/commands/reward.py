@@ -14,8 +14,9 @@ def run(args: argparse.Namespace) -> int:
     if args.ray is not None and args.workers:
         print("--workers sizes the local pool; with --ray every CPU of the cluster works", file=sys.stderr)
         return 2
-    from service.edge import Limits, reward_job
-    from service.schemas import RewardItemIn
+    from service.http.edge.reward import reward_job
+    from service.http.edge.types import Limits
+    from service.http.schemas import RewardItemIn
     from service.settings import Settings
 
     overrides: dict[str, Any] = {

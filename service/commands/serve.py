@@ -53,8 +53,8 @@ def run(args: argparse.Namespace) -> int:
     from pydantic import ValidationError
 
     from service import logging as service_logging
-    from service.app import create_app
-    from service.protocol import protocol_with_deadline
+    from service.http.app import create_app
+    from service.http.protocol import protocol_with_deadline
 
     try:
         settings = settings_from(args)
@@ -62,7 +62,7 @@ def run(args: argparse.Namespace) -> int:
         print(f"vaora serve: bad setting: {exc}", file=sys.stderr)
         return 2
     if settings.backend == "ray":
-        from service.ray_cluster import RayUnavailableError, ray_module
+        from service.pool.ray_cluster import RayUnavailableError, ray_module
 
         try:
             ray_module()

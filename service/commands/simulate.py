@@ -26,7 +26,7 @@ def run(args: argparse.Namespace) -> int:
     if args.ray is not None and args.workers:
         print("--workers sizes the local pool; with --ray every CPU of the cluster works", file=sys.stderr)
         return 2
-    from service.schemas import SimulateItemIn
+    from service.http.schemas import SimulateItemIn
     from service.settings import Settings
     from service.work import SimulateJob
 

@@ -1,7 +1,7 @@
 """VAORA rewards: parse a completion (phi), score it against a simulated Outcome (R)."""
 
 from service.vaora.breakdown import Details, RewardBreakdown, Verdict
-from service.vaora.config import DEFAULT, DEFAULT_CONFIG, REWARD_VERSION, RewardConfig
+from service.vaora.config import DEFAULT_CONFIG, REWARD_VERSION, RewardConfig
 from service.vaora.grammar import CollisionClaim, PlacementClaim, SceneClaim
 from service.vaora.labels import normalize_label, soft
 from service.vaora.parse import SECTIONS, Line, Reasoning, parse, parse_action

@@ -78,4 +78,3 @@ class RewardConfig:
 
 
 DEFAULT_CONFIG = RewardConfig()
-DEFAULT = DEFAULT_CONFIG  # a short alias: score(..., config=DEFAULT)

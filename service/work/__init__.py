@@ -1,17 +1,20 @@
-"""The pool's per-item work: jobs (`jobs`), the expert gate (`gate`) and the handlers (`handlers`)."""
+"""The pool's per-item work: jobs (`jobs`), the expert gate (`gate`), the worker's state (`state`),
+the reward core (`reward`), the multi-turn handler (`feedback`) and the dispatcher (`handlers`)."""
 
 from service.work.gate import EXPERT_BLOCK, ExpertUnavailableError, Gate
-from service.work.handlers import init_worker, pool_error, prepare_chunk, run_job
+from service.work.handlers import pool_error, run_job
 from service.work.jobs import (
     EXPERT_ENVS,
-    DqnJob,
     Done,
+    DqnJob,
     ExpertChoice,
     RenderJob,
     RewardJob,
     SimulateJob,
     WorkerSpec,
 )
+from service.work.reward import prepare_chunk
+from service.work.state import init_worker
 
 __all__ = [
     "EXPERT_BLOCK",

@@ -2,7 +2,7 @@
 
 Stateless: the trainer sends the whole episode each turn. Completion attempts are scored exactly as
 `/reward` scores them (the per-worker outcome cache makes re-sent attempts cheap); the latest attempt
-is replayed with frames for its feedback text and key frames (`service.feedback`).
+is replayed with frames for its feedback text and key frames (`sim.narration`).
 """
 
 from __future__ import annotations
@@ -11,10 +11,10 @@ import base64
 from typing import Any
 
 from service.errors import ItemError
-from service.feedback import feedback
 from service.vaora.episode import episode_reward
-from service.work.handlers import reward_value, score_job
 from service.work.jobs import Done, FeedbackJob
+from service.work.reward import reward_value, score_job
+from sim.narration import feedback
 
 
 def run_feedback(job: FeedbackJob) -> Done | ItemError:

@@ -59,11 +59,6 @@ class ExpertChoice:
     sigma: float = 0.0
     prior: float = 0.0
 
-    @property
-    def asks_expert(self) -> bool:
-        """True when p comes from a model of the task (learned, Monte-Carlo, hybrid), not from the outcome."""
-        return self.name in MODEL_EXPERTS
-
 
 @dataclass(frozen=True, slots=True)
 class SimulateJob:

@@ -113,6 +113,22 @@ def pixel_to_normalized(actions: np.ndarray) -> np.ndarray:
     return np.stack([x, y, r], axis=1)
 
 
+def normalized_actions(actions: np.ndarray, action_space: str = "normalized") -> np.ndarray:
+    """N x 3 actions of either action space as PHYRE-normalised actions (float64).
+
+    Raises:
+        sim.errors.BadActionError: an unknown action space, or rows that are not [x, y, r].
+    """
+    if action_space not in ACTION_SPACES:
+        raise BadActionError(
+            f"unknown action_space {action_space!r}; known: {', '.join(ACTION_SPACES)}", field="action_space"
+        )
+    arr = np.asarray(actions, dtype=np.float64)
+    if arr.ndim != 2 or arr.shape[1] != 3:
+        raise BadActionError("actions: each must be [x, y, r]", field="actions")
+    return arr if action_space == "normalized" else pixel_to_normalized(arr)
+
+
 def _exact_preimage(target: np.ndarray, scale: float, offset: float) -> np.ndarray:
     # a with offset + a * scale == target exactly (searched among the quotient's float neighbours).
     base = (target - offset) / scale

@@ -1,0 +1,154 @@
+"""The FastAPI app: lifespan (pool, decoder, tasks), the edge middleware, error mapping, OpenAPI."""
+
+from __future__ import annotations
+
+import asyncio
+from collections.abc import AsyncIterator
+from contextlib import asynccontextmanager
+from typing import Any
+
+from fastapi import Depends, FastAPI, Request
+from fastapi.exceptions import RequestValidationError
+from fastapi.openapi.utils import get_openapi
+from fastapi.responses import JSONResponse
+from fastapi_offline import FastAPIOffline
+from starlette.exceptions import HTTPException as StarletteHTTPException
+
+from service import logging as service_logging
+from service.errors import ItemError, ServiceError, from_validation_errors
+from service.http.decoder import Decoder
+from service.http.deps import Runtime, strict_query
+from service.http.edge.types import Limits
+from service.http.metrics import Metrics
+from service.http.middleware import DOCS_ASSETS, EdgeMiddleware, error_response
+from service.http.openapi import HAND_READ_MODELS, component_schemas
+from service.http.routes import ROUTERS
+from service.http.routes.common import FastJSONResponse
+from service.pool.pool import WorkerPool
+from service.pool.state import PoolConfig
+from service.settings import Settings, get_settings
+from service.work import WorkerSpec, init_worker, pool_error, prepare_chunk, run_job
+
+API_DESCRIPTION = (
+    "VAORA rewards as a service: simulate actions, score completions, ask the expert. "
+    'Item endpoints take one item or `{"items": [...]}` and answer in input order; a failed item is '
+    '`{"error": {code, field, message, status}}`. See docs/api.md.'
+)
+
+
+def _install_error_handlers(app: FastAPI) -> None:
+    @app.exception_handler(ServiceError)
+    async def _service(_: Request, exc: ServiceError) -> JSONResponse:
+        retry = exc.retry_after if exc.retry_after is not None else (2 if exc.error.status == 503 else None)
+        return error_response(exc.error, retry)
+
+    @app.exception_handler(RequestValidationError)
+    async def _validation(_: Request, exc: RequestValidationError) -> JSONResponse:
+        errors = [{k: v for k, v in e.items() if k in ("loc", "msg", "type")} for e in exc.errors()]
+        loc_free = [
+            {**e, "loc": tuple(p for p in e.get("loc", ()) if p not in ("query", "path"))} for e in errors
+        ]
+        return error_response(from_validation_errors(loc_free))
+
+    @app.exception_handler(StarletteHTTPException)
+    async def _http(_: Request, exc: StarletteHTTPException) -> JSONResponse:
+        code = {404: "not_found", 405: "method_not_allowed"}.get(exc.status_code, "invalid")
+        error = ItemError(code=code, field="path", message=str(exc.detail))
+        return JSONResponse(
+            {"error": {**error.to_dict(), "status": exc.status_code}}, status_code=exc.status_code
+        )
+
+
+
+def _load_envs(names: tuple[str, ...]) -> dict[str, Any]:
+    import sim
+
+    envs = {}
+    for name in names:
+        env = sim.get(name)
+        env.task_ids()
+        envs[name] = env
+    return envs
+
+
+def build_pool(settings: Settings, expert: bool = True) -> WorkerPool:
+    """The worker pool the settings describe (not started); `expert=False` skips preloading the expert."""
+    config = PoolConfig(
+        workers=settings.workers,
+        item_timeout_s=settings.item_timeout_s,
+        start_timeout_s=settings.worker_start_timeout_s,
+        queue_limit=settings.queue_limit,
+        chunk_items=settings.chunk_items,
+    )
+    spec = worker_spec(settings, expert)
+    if settings.backend == "ray":  # the same pool, its workers Ray actors on the cluster's CPUs
+        from service.pool.ray_pool import RayPool
+
+        actors = settings.workers if "workers" in settings.model_fields_set else None
+        return RayPool(
+            run_job, pool_error, config, init_worker, (spec,), prepare_chunk, settings.ray_address, actors
+        )
+    return WorkerPool(run_job, pool_error, config, init_worker, (spec,), prepare=prepare_chunk)
+
+
+def worker_spec(settings: Settings, expert: bool = True) -> WorkerSpec:
+    """What each worker preloads, from the settings; `expert=False` skips the expert."""
+    return WorkerSpec(
+        envs=settings.env_names(), expert_split=settings.expert_split if expert else "",
+        cache_size=settings.outcome_cache_size,
+    )
+
+
+def create_app(settings: Settings | None = None) -> FastAPI:
+    """The app; the pool and the tasks start in its lifespan, never at import."""
+    settings = settings or get_settings()
+    metrics = Metrics()
+
+    @asynccontextmanager
+    async def lifespan(app: FastAPI) -> AsyncIterator[None]:
+        log = service_logging.get_logger()
+        log.info("starting", extra={"fields": {"settings": settings.model_dump(exclude={"api_key"})}})
+        pool = build_pool(settings)
+        limits = Limits.of(settings)
+        decoder = Decoder(limits, settings.decoder_processes)
+        runtime = Runtime(settings=settings, limits=limits, pool=pool, decoder=decoder, metrics=metrics, envs={})
+        metrics.watch_pool(pool.stats)
+        app.state.runtime = runtime
+        pool.start()
+        decoder.start()
+        try:
+            runtime.envs = await asyncio.to_thread(_load_envs, settings.env_names())
+        except Exception as exc:  # /readyz reports it; the server still answers
+            runtime.load_error = f"loading envs failed: {type(exc).__name__}: {exc}"
+            log.error(runtime.load_error)
+        yield
+        log.info("shutting down: finishing accepted work")
+        await asyncio.to_thread(pool.close, settings.graceful_timeout_s)
+        decoder.close()
+        log.info("stopped")
+
+    # Swagger UI and ReDoc from the fastapi-offline package's files: /docs works with no internet.
+    app = FastAPIOffline(
+        title="vaora-service", version="0.1.0", description=API_DESCRIPTION, lifespan=lifespan,
+        static_url=DOCS_ASSETS, dependencies=[Depends(strict_query)], default_response_class=FastJSONResponse,
+    )
+    for router in ROUTERS:
+        app.include_router(router)
+    _install_error_handlers(app)
+    app.add_middleware(EdgeMiddleware, settings=settings, metrics=metrics)
+
+    def openapi() -> dict[str, Any]:
+        if app.openapi_schema is None:
+            schema = get_openapi(
+                title=app.title, version=app.version, description=app.description, routes=app.routes
+            )
+            components = schema.setdefault("components", {})
+            components.setdefault("schemas", {}).update(component_schemas(HAND_READ_MODELS))
+            if settings.api_keys():  # Swagger UI's "Authorize" then sends the key
+                components["securitySchemes"] = {"bearer": {"type": "http", "scheme": "bearer"}}
+                schema["security"] = [{"bearer": []}]
+            app.openapi_schema = schema
+        return app.openapi_schema
+
+    app.openapi = openapi  # type: ignore[method-assign]
+    return app

@@ -1,0 +1,216 @@
+"""The edge middleware: every decision about a request made before its handler runs, and its refusals.
+
+Request id, Host allow-list (400), bearer auth (401), JSON-only POST bodies (415), body size (413) and
+time (408) limits, a JSON 500 for a genuine bug on a connection that stays usable, access log, metrics.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import hmac
+import re
+import time
+import uuid
+
+from fastapi.responses import JSONResponse
+from starlette.types import ASGIApp, Message, Receive, Scope, Send
+
+from service import logging as service_logging
+from service.errors import ItemError, item_error
+from service.http.metrics import Metrics
+from service.settings import Settings
+
+REQUEST_ID_HEADER = "x-request-id"
+REQUEST_ID_OK = re.compile(r"^[A-Za-z0-9._:\-]{1,128}$")  # echoed in headers and logs: no spaces or controls
+DRAIN_FACTOR = 8  # an over-limit body up to 8x the limit is read and dropped so the client sees the 413
+DRAIN_TIMEOUT_S = 5.0  # a refused body is read and dropped for at most this long
+class _TooLarge(Exception):
+    pass
+
+
+class _BodyTimeout(Exception):
+    pass
+
+
+JSON_TYPES = ("application/json",)  # and any `application/<x>+json`
+DOCS_ASSETS = "/docs-assets"
+# Open even with VAORA_API_KEY: health, the limits, and the API's documentation (which holds no data).
+OPEN_PATHS = ("/healthz", "/readyz", "/limits", "/docs", "/redoc", "/openapi.json", DOCS_ASSETS)
+
+
+def _media_type(headers: dict[bytes, bytes]) -> str:
+    return headers.get(b"content-type", b"").decode("latin-1").split(";")[0].strip().lower()
+
+
+def _is_json(media_type: str) -> bool:
+    return media_type in JSON_TYPES or (media_type.startswith("application/") and media_type.endswith("+json"))
+
+
+def _host_name(headers: dict[bytes, bytes]) -> str:
+    host = headers.get(b"host", b"").decode("latin-1").strip().lower()
+    if host.startswith("["):  # [::1]:8000
+        return host[1 : host.find("]")] if "]" in host else host
+    return host.rsplit(":", 1)[0] if host.count(":") == 1 else host
+
+
+def _bearer_ok(headers: dict[bytes, bytes], keys: tuple[bytes, ...]) -> bool:
+    """Constant-time check of `Authorization: Bearer <key>` against every key (no early exit)."""
+    scheme, _, token = headers.get(b"authorization", b"").partition(b" ")
+    token = token.strip() if scheme.lower() == b"bearer" else b""
+    return any([hmac.compare_digest(token, key) for key in keys]) and bool(token)
+
+
+class EdgeMiddleware:
+    """Everything decided about a request before a handler runs, and what it answers when it fails.
+
+    Request id (from `X-Request-ID` or made), Host allow-list (400), bearer auth (401), JSON-only POST
+    bodies (415), body size (413) and time (408) limits, a JSON 500 for a genuine bug (the connection
+    stays usable), access log and metrics.
+    """
+
+    def __init__(self, app: ASGIApp, settings: Settings, metrics: Metrics) -> None:
+        self.app = app
+        self.limit = settings.max_body_bytes
+        self.body_timeout_s = settings.body_timeout_s
+        self.hosts = settings.host_allow_list()
+        self.keys = tuple(key.encode() for key in settings.api_keys())
+        self.metrics = metrics
+        self.log = service_logging.get_logger()
+
+    async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
+        """Wrap one HTTP request."""
+        if scope["type"] != "http":
+            await self.app(scope, receive, send)
+            return
+        started = time.perf_counter()
+        headers = dict(scope.get("headers") or ())
+        given = headers.get(REQUEST_ID_HEADER.encode(), b"").decode("latin-1")
+        request_id = given if REQUEST_ID_OK.match(given) else uuid.uuid4().hex
+        token = service_logging.REQUEST_ID.set(request_id)
+        status = {"code": 500, "started": False}
+
+        async def send_with_id(message: Message) -> None:
+            if message["type"] == "http.response.start":
+                status["code"], status["started"] = message["status"], True
+                message["headers"] = [
+                    *message.get("headers", []),
+                    (REQUEST_ID_HEADER.encode(), request_id.encode()),
+                ]
+            await send(message)
+
+        seen = 0
+        deadline = time.monotonic() + self.body_timeout_s
+
+        async def guarded_receive() -> Message:
+            nonlocal seen
+            try:
+                message = await asyncio.wait_for(receive(), max(0.0, deadline - time.monotonic()))
+            except TimeoutError:
+                raise _BodyTimeout from None
+            if message["type"] == "http.request":
+                seen += len(message.get("body", b""))
+                if seen > self.limit:
+                    raise _TooLarge
+            return message
+
+        try:
+            declared = int(headers.get(b"content-length", b"0") or 0)
+        except ValueError:
+            declared = 0
+        try:
+            refusal = self._refusal(scope, headers)
+            if refusal is not None:
+                await self._drain(receive, 0, declared)
+                await self._answer(send_with_id, refusal, close=declared > self.limit)
+            elif declared > self.limit:
+                await self._drain(receive, 0, declared)
+                await self._too_large(send_with_id, declared)
+            else:
+                await self.app(scope, guarded_receive, send_with_id)
+        except _TooLarge:
+            if not status["started"]:
+                await self._drain(receive, seen, declared)
+                await self._too_large(send_with_id, seen)
+        except _BodyTimeout:
+            if not status["started"]:
+                error = item_error("body_timeout", "body", f"body: not received within {self.body_timeout_s:g} s "
+                                   f"(VAORA_BODY_TIMEOUT_S)")
+                await self._answer(send_with_id, error, close=True)
+        except Exception:  # a genuine bug: logged, answered as JSON, the connection stays usable
+            self.log.exception("unhandled error")
+            if not status["started"]:
+                await self._answer(send_with_id, item_error("internal", "request", "internal error (logged "
+                                   f"with request id {request_id})"), close=False)
+        finally:
+            seconds = time.perf_counter() - started
+            route = scope.get("route")
+            path = getattr(route, "path", None) or "unmatched"
+            self.metrics.observe_request(path, scope.get("method", ""), int(status["code"]), seconds)
+            self.log.info(
+                "request",
+                extra={
+                    "fields": {
+                        "method": scope.get("method"),
+                        "path": scope.get("path"),
+                        "status": status["code"],
+                        "ms": round(seconds * 1000, 2),
+                    }
+                },
+            )
+            service_logging.REQUEST_ID.reset(token)
+
+    def _refusal(self, scope: Scope, headers: dict[bytes, bytes]) -> ItemError | None:
+        """Why the request is refused before its handler runs (host, auth, media type), or None."""
+        if self.hosts is not None and _host_name(headers) not in self.hosts:
+            return item_error("invalid_host", "host", f"host: {_host_name(headers)[:64]!r} is not served "
+                              f"(VAORA_ALLOWED_HOSTS: {', '.join(self.hosts)})")
+        path = scope.get("path", "")
+        if self.keys and not any(path == p or path.startswith(p + "/") for p in OPEN_PATHS):
+            if not _bearer_ok(headers, self.keys):
+                return item_error("unauthorized", "authorization",
+                                  "authorization: send 'Authorization: Bearer <key>' (VAORA_API_KEY)")
+        if scope.get("method") == "POST" and not _is_json(_media_type(headers)):
+            given = _media_type(headers) or "none"
+            return item_error("unsupported_media_type", "content-type",
+                              f"content-type: {given[:64]!r}; POST bodies must be application/json")
+        return None
+
+    async def _drain(self, receive: Receive, seen: int, declared: int) -> None:
+        """Read and drop the rest of a refused body (up to DRAIN_FACTOR x the limit, within the deadline)."""
+        more = True
+        deadline = time.monotonic() + min(self.body_timeout_s, DRAIN_TIMEOUT_S)
+        while more and seen <= DRAIN_FACTOR * self.limit:
+            try:
+                message = await asyncio.wait_for(receive(), max(0.0, deadline - time.monotonic()))
+            except TimeoutError:
+                return
+            if message["type"] != "http.request":
+                return
+            seen += len(message.get("body", b""))
+            more = message.get("more_body", False)
+
+    async def _too_large(self, send: Send, size: int) -> None:
+        error = item_error(
+            "limit_exceeded",
+            "body",
+            f"body: more than {self.limit} bytes (at least {size} sent); limit VAORA_MAX_BODY_BYTES",
+        )
+        await self._answer(send, error, close=True)
+
+    async def _answer(self, send: Send, error: ItemError, close: bool) -> None:
+        response = error_response(error)
+        if close:
+            response.headers["connection"] = "close"
+        if error.code == "unauthorized":
+            response.headers["www-authenticate"] = "Bearer"
+        await response({"type": "http"}, _no_receive, send)
+
+
+async def _no_receive() -> Message:
+    return {"type": "http.disconnect"}
+
+
+def error_response(error: ItemError, retry_after: int | None = None) -> JSONResponse:
+    """The JSON answer of an error (with Retry-After when given)."""
+    headers = {} if retry_after is None else {"Retry-After": str(retry_after)}
+    return JSONResponse({"error": error.to_dict()}, status_code=error.status, headers=headers)

@@ -1,0 +1,96 @@
+"""What the item routes share: run the valid items, put errors in their places, answer in order."""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from typing import Any
+
+from fastapi.responses import JSONResponse
+from pydantic_core import to_json
+
+from service import logging as service_logging
+from service.errors import ItemError, ServiceError
+from service.http.deps import Runtime, run_jobs
+from service.http.edge.types import Decoded
+from service.http.schemas import ErrorEnvelope
+
+ERROR_RESPONSES: dict[int | str, dict[str, Any]] = {
+    code: {"model": ErrorEnvelope, "description": text}
+    for code, text in (
+        (400, "Body is not JSON, or a Host not allowed"),
+        (401, "VAORA_API_KEY is set and the bearer token is missing or wrong"),
+        (404, "Unknown env or task"),
+        (408, "The body did not arrive in time"),
+        (413, "Body, batch or action list over its limit"),
+        (415, "The body is not application/json"),
+        (422, "A field has a wrong type or value; `error.field` names it"),
+        (429, "Queue full; see Retry-After"),
+        (503, "Not ready, shutting down, or a worker died on the item"),
+        (504, "The item passed its deadline"),
+    )
+}
+
+
+def error_entry(error: ItemError) -> dict[str, Any]:
+    """A failed item in a batch answer."""
+    return {"error": error.to_dict()}
+
+
+async def run_items(runtime: Runtime, request: Decoded, key: Callable[[Any], Any] | None = None) -> list[Any]:
+    """Run every item's job; return, per item in order, its `Done` or its ItemError (at its item path)."""
+    out: list[Any] = list(request.entries)
+    where = [i for i, entry in enumerate(out) if not isinstance(entry, ItemError)]
+    jobs = [out[i] for i in where]
+    results = await run_jobs(runtime, jobs, None if key is None else [key(job) for job in jobs])
+    for i, result in zip(where, results, strict=True):
+        out[i] = result
+    if request.batch:
+        out = [r.at(f"{request.path}.{i}") if isinstance(r, ItemError) else r for i, r in enumerate(out)]
+    _log_failures(out, request.batch)
+    return out
+
+
+def _log_failures(results: Sequence[Any], batch: bool) -> None:
+    """One log line per failed item, named `<request id>:<index>` as the client names it."""
+    log = service_logging.get_logger()
+    request_id = service_logging.REQUEST_ID.get()
+    for i, result in enumerate(results):
+        if isinstance(result, ItemError):
+            log.info(
+                "item failed",
+                extra={
+                    "fields": {
+                        "item": f"{request_id}:{i}" if batch else request_id,
+                        "code": result.code,
+                        "field": result.field,
+                    }
+                },
+            )
+
+
+class FastJSONResponse(JSONResponse):
+    """JSON rendered by pydantic-core (Rust), ~10x faster than `json.dumps` on large answers."""
+
+    def render(self, content: Any) -> bytes:
+        """The body bytes."""
+        return to_json(content)
+
+
+def answer(content: Any) -> FastJSONResponse:
+    """An item route's answer, sent as is: the values come from our own workers, so re-validating
+    4,096 breakdowns against the response model (~0.1 s of event loop) buys nothing; the models still
+    document the answer in OpenAPI."""
+    return FastJSONResponse(content)
+
+
+def entries(results: Sequence[Any]) -> list[dict[str, Any]]:
+    """Batch answer entries: each value, or `{"error": ...}`."""
+    return [error_entry(r) if isinstance(r, ItemError) else r.value for r in results]
+
+
+def only(results: Sequence[Any]) -> Any:
+    """The value of a one-item request, raising its error (the HTTP status comes from the code)."""
+    (result,) = results
+    if isinstance(result, ItemError):
+        raise ServiceError(result)
+    return result.value

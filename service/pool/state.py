@@ -1,0 +1,71 @@
+"""What the pool shows and takes: its config, its state snapshot (for /readyz and /metrics), its errors.
+
+Any backend standing in for `service.pool.pool.WorkerPool` (e.g. on a cluster) speaks in these types.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+
+class QueueFullError(Exception):
+    """The pool holds `queue_limit` items already; `retry_after` is a wait estimate in seconds."""
+
+    def __init__(self, message: str, retry_after: int) -> None:
+        super().__init__(message)
+        self.retry_after = retry_after
+
+
+class PoolClosedError(Exception):
+    """The pool is shutting down and accepts nothing new."""
+
+
+@dataclass(frozen=True, slots=True)
+class PoolConfig:
+    """Sizes and deadlines of a pool.
+
+    Attributes:
+        workers: worker processes.
+        item_timeout_s: deadline of one item, from when its worker starts it.
+        start_timeout_s: deadline of a worker's preload.
+        queue_limit: items accepted and not yet answered; `submit` past it raises QueueFullError.
+        chunk_items: most items sent to a worker at once.
+    """
+
+    workers: int
+    item_timeout_s: float
+    start_timeout_s: float
+    queue_limit: int
+    chunk_items: int = 16
+
+
+@dataclass(frozen=True, slots=True)
+class WorkerState:
+    """One slot as seen from outside: its process id, whether it is ready, what its preload said."""
+
+    slot: int
+    pid: int | None
+    ready: bool
+    busy: bool
+    items_done: int
+    info: dict[str, Any]
+    last_error: str | None
+    busy_s: float = 0.0  # how long its current item has been running (0 when idle)
+
+
+@dataclass(frozen=True, slots=True)
+class PoolStats:
+    """Counters for /readyz and /metrics."""
+
+    workers: tuple[WorkerState, ...]
+    queued: int
+    in_flight: int
+    restarts: dict[str, int]
+    items_done: int
+    closing: bool
+
+    @property
+    def ready(self) -> bool:
+        """Every slot has a preloaded, live worker."""
+        return bool(self.workers) and all(w.ready for w in self.workers) and not self.closing
