@@ -43,3 +43,17 @@ def test_same_outcome_whatever_ran_before(env: VToolsEnvironment) -> None:
     first = env.simulate("Unbox", [551, 278], "world", "obj1").to_dict()
     env.simulate("Unsupport", [66, 533], "world", "obj1")
     assert env.simulate("Unbox", [551, 278], "world", "obj1").to_dict() == first
+
+
+def test_a_node_that_cannot_load_chipmunk_is_a_clear_error(tmp_path) -> None:
+    # The outer edge faked: a `node` that fails as Node.js does when node_modules/chipmunk is missing.
+    from sim.vtools.jsworld import ChipmunkJsEngine
+    from sim.vtools.scenes import scene
+
+    fake = tmp_path / "node"
+    fake.write_text("#!/bin/sh\necho \"Error: Cannot find module 'chipmunk'\" >&2\nexit 1\n")
+    fake.chmod(0o755)
+    engine = ChipmunkJsEngine(node=str(fake))
+    with pytest.raises(RuntimeError, match="chipmunk@6.1.2"):
+        engine.rollout(scene("Basic"), None, 10)
+    engine.close()

@@ -13,7 +13,7 @@ from sim.scene import Body, Scene
 from sim.vtools.geometry import Poly
 from sim.vtools.levels import level
 
-ENGINE_JS = ("data", "vtools", "js", "engine.js")  # our driver; cp.js beside it (MIT, npm chipmunk@6.1.2)
+ENGINE_JS = ("data", "vtools", "js", "engine.js")  # our driver; it loads npm chipmunk@6.1.2 (MIT) from node_modules
 
 
 class ChipmunkJsEngine:
@@ -65,9 +65,16 @@ class ChipmunkJsEngine:
         }
         with self._lock:
             proc = self._process()
-            proc.stdin.write(json.dumps(request) + "\n")
-            proc.stdin.flush()
-            reply = json.loads(proc.stdout.readline())
+            try:
+                proc.stdin.write(json.dumps(request) + "\n")
+                proc.stdin.flush()
+                line = proc.stdout.readline()
+            except BrokenPipeError:
+                line = ""
+        if not line:  # node ended: most often `require('chipmunk')` found no node_modules/chipmunk
+            raise RuntimeError("the chipmunk-js engine's node process ended: is npm chipmunk@6.1.2 installed "
+                               "(`npm ci` in the checkout; NODE_PATH=<its node_modules> elsewhere)?")
+        reply = json.loads(line)
         if "error" in reply:
             raise RuntimeError(f"chipmunk-js engine failed: {reply['error']}")
         return _trace(scene, names, reply)
