@@ -99,7 +99,7 @@ def task_actions(name: str, task_id: str, per_task: int = PER_TASK) -> np.ndarra
 def _proposal():
     import torch
 
-    from expert.scorer import load_path
+    from expert.weights import load_path
 
     torch.set_num_threads(1)
     return load_path(PROPOSAL)

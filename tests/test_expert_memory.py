@@ -10,7 +10,7 @@ import torch
 
 from benchmarks.expert_quality import roc_auc
 from expert import memory
-from expert.scorer import load_path
+from expert.weights import load_path
 from expert.stacked import with_memory
 from tests.test_expert_stacked import TASK, _tiny_checkpoint
 
