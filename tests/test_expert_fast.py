@@ -42,7 +42,10 @@ def _reference_p(model: expert.Expert | StackedExpert, task_id: str, actions: np
             logits = z + model.blend * (logits - z)  # the checkpoint's blend weight (1: the stacked model)
         else:
             logits = model.model.score(model.features(task_id), chosen[None])[0] + model.logit_offset
-    out[valid] = torch.sigmoid(logits).double().numpy()
+    p = torch.sigmoid(logits)
+    if getattr(model, "memory", None) is not None:  # remembered rollouts refine p (`expert.memory`)
+        p = model.memory.refine(task_id, chosen, p)
+    out[valid] = p.double().numpy()
     return out
 
 
