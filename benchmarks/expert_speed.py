@@ -57,7 +57,7 @@ def main() -> None:
     mc = (time.process_time() - start) / MC_ACTIONS
     hybrid_expert, start = HybridExpert(expert, k=HYBRID_K), time.process_time()
     for i in range(MC_ACTIONS):
-        hybrid_expert.p_success(tasks[i % len(tasks)], actions[i:i + 1], block=64)
+        hybrid_expert.p_success(tasks[i % len(tasks)], actions[i:i + 1])
     hybrid = (time.process_time() - start) / MC_ACTIONS
     commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True).stdout.strip()
     print(json.dumps({

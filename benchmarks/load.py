@@ -131,7 +131,7 @@ async def http_step(client: httpx.AsyncClient, items: list[dict]) -> float:
 def inproc_step(pool: object, items: list[dict]) -> float:
     """Seconds for the same step on a worker pool in this process (no HTTP)."""
     from service.http.edge.reward import reward_job
-    from service.http.edge.types import Limits
+    from service.http.limits import Limits
     from service.http.schemas import RewardItemIn
     from service.settings import Settings
 

@@ -9,8 +9,8 @@ of them solve, so p is the posterior mean
 With prior 2 and K = 4 it ranks held-out actions as well as the MC expert with K = 16 at a quarter of
 its rollouts (`expert/README.md`, "Learned vs MC"). prior = 0 is the MC expert; K = 0 the learned one.
 An INVALID action scores 0.0 (the learned p and s are both 0 for it). Deterministic: the copies come
-from `expert.mc.jittered(action, K, seed, sigma)` and the learned part is scored with `block`, so p
-depends on neither batching nor call order. Cost: K rollouts per valid action plus the learned pass.
+from `expert.mc.jittered(action, K, seed, sigma)` and the learned p of an action is the same however
+it is batched, so p depends on neither batching nor call order. Cost: K rollouts per valid action plus the learned pass.
 """
 
 from __future__ import annotations
@@ -55,16 +55,16 @@ class HybridExpert:
         return getattr(self.learned, "split", None)
 
     def p_success(
-        self, task_id: str, actions: np.ndarray, action_space: str = "normalized", block: int | None = None
+        self, task_id: str, actions: np.ndarray, action_space: str = "normalized"
     ) -> np.ndarray:
-        """p of each of N x 3 actions (float64); INVALID actions get 0.0; `block` goes to the learned part.
+        """p of each of N x 3 actions (float64); INVALID actions get 0.0.
 
         Raises:
             sim.errors.BadActionError: an unknown action space, or rows that are not [x, y, r].
             sim.errors.UnknownTaskError: an unknown task id.
         """
         normalized = normalized_actions(actions, action_space)
-        learned = np.asarray(self.learned.p_success(task_id, actions, action_space, block=block))
+        learned = np.asarray(self.learned.p_success(task_id, actions, action_space))
         valid = valid_mask(load_scene(task_id), np.nan_to_num(normalized, nan=-1.0))
         solved = np.zeros(len(normalized), dtype=np.float64)
         for i in np.flatnonzero(valid):

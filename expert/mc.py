@@ -66,9 +66,9 @@ class MonteCarloExpert:
         self.k, self.sigma, self.seed = k, sigma, seed
 
     def p_success(
-        self, task_id: str, actions: np.ndarray, action_space: str = "normalized", block: int | None = None
+        self, task_id: str, actions: np.ndarray, action_space: str = "normalized"
     ) -> np.ndarray:
-        """p of each of N x 3 actions (`block` is accepted for the common interface: rollouts do not batch).
+        """p of each of N x 3 actions (one jittered batch of rollouts per action).
 
         Raises:
             sim.errors.BadActionError: an unknown action space.

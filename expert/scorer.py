@@ -1,6 +1,6 @@
 """The pixel expert: `Expert.p_success` scores actions of a task (loaded by `expert.weights.load`).
 
-`p_success(task_id, actions, action_space, block)` is the one interface the service uses (the Monte-Carlo
+`p_success(task_id, actions, action_space)` is the one interface the service uses (the Monte-Carlo
 expert, `expert.mc.MonteCarloExpert`, has the same): actions in either PHYRE action space, validity
 decided here once, and each p a function of (task, action) alone, never of what it was batched with
 (`expert.fast` scores in padded passes).
@@ -47,14 +47,13 @@ class Expert:
 
     @torch.inference_mode()
     def p_success(
-        self, task_id: str, actions: np.ndarray, action_space: str = "normalized", block: int | None = None
+        self, task_id: str, actions: np.ndarray, action_space: str = "normalized"
     ) -> np.ndarray:
         """Success probabilities (N, float64) of N x 3 actions; INVALID actions get 0.0.
 
         INVALID = out of range, ball outside the scene, or ball occluding a body (the simulator's
         rules, `expert.validity`). Each p is bitwise the same however the actions are grouped or
-        ordered (`expert.fast.in_passes`); `block` is accepted for callers written when that needed
-        fixed-size batches, and changes nothing. Unknown task ids raise `sim.errors.UnknownTaskError`;
+        ordered (`expert.fast.in_passes`). Unknown task ids raise `sim.errors.UnknownTaskError`;
         an unknown action space `sim.errors.BadActionError`.
         """
         actions = normalized_actions(actions, action_space)

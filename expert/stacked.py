@@ -91,18 +91,15 @@ class StackedExpert:
         return stacked if self.blend == 1.0 else base + self.blend * (stacked - base)
 
     @torch.inference_mode()
-    def logits(self, task_id: str, actions: np.ndarray, block: int | None = None) -> torch.Tensor:
-        """Calibrated logits of valid actions (no validity check); bitwise the same however grouped.
-
-        `block` is accepted and changes nothing (as in `p_success`).
-        """
+    def logits(self, task_id: str, actions: np.ndarray) -> torch.Tensor:
+        """Calibrated logits of valid actions (no validity check); bitwise the same however grouped."""
         item = self.features(task_id)
         chosen = torch.from_numpy(np.asarray(actions, dtype=np.float32).reshape(-1, 3))
         return in_passes(chosen, lambda part: self._logits(item, part))
 
     @torch.inference_mode()
     def p_success(
-        self, task_id: str, actions: np.ndarray, action_space: str = "normalized", block: int | None = None
+        self, task_id: str, actions: np.ndarray, action_space: str = "normalized"
     ) -> np.ndarray:
         """Success probabilities (N, float64); INVALID actions get 0.0 (as `expert.scorer.Expert.p_success`)."""
         actions = normalized_actions(actions, action_space)

@@ -14,9 +14,10 @@ import torch
 from expert import stacked
 from expert.model import load_checkpoint
 from expert.scorer import Expert
+from sim.phyre.tasks import TRAINING_SPLITS
 
 WEIGHTS_DIR = Path(__file__).parent / "weights"
-SPLITS = ("full", "cross1", "cross2", "cross3")  # the shipped checkpoints (paper: full and three splits)
+SPLITS = TRAINING_SPLITS  # one shipped checkpoint per training split (paper: full and three splits)
 ENVS = ("phyre",)  # the environments the shipped experts are trained on
 
 

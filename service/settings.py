@@ -11,12 +11,15 @@ from typing import Literal
 from pydantic import Field, model_validator
 from pydantic_settings import BaseSettings, SettingsConfigDict
 
+import sim
+from service.registry import experts
+from service.registry.splits import EXPERT_SPLITS
 from service.vaora.presets import DEFAULT_PRESET, REWARD_PRESETS
 from sim.vtools.levels import DEFAULT_LEVELS
 
-ExpertName = Literal["dqn", "mc", "hybrid", "sim", "none"]
-EXPERTS: tuple[str, ...] = ("dqn", "mc", "hybrid", "sim", "none")
-ExpertSplitName = Literal["full", "cross1", "cross2", "cross3"]  # the shipped checkpoints (expert.SPLITS)
+# The names each setting takes, from their registries (read once, when this module is imported).
+ExpertName = Literal[experts.names()]  # type: ignore[valid-type]
+ExpertSplitName = Literal[EXPERT_SPLITS]  # type: ignore[valid-type]
 RewardName = Literal[REWARD_PRESETS]  # type: ignore[valid-type]
 LOOPBACK_HOSTS = ("127.0.0.1", "localhost", "::1")
 CGROUP_ROOT = Path("/sys/fs/cgroup")
@@ -61,80 +64,96 @@ def default_workers() -> int:
     return max(1, cores)
 
 
-class Settings(BaseSettings):
-    """Everything `vaora serve` can be told. Each field is also `VAORA_<FIELD>` in the environment.
+def _engines(env: str) -> tuple[str | None, ...]:
+    """The engine names an env's `engine` option takes (its module is imported only when it is served)."""
+    if env == "phyre":
+        from sim.phyre.rollout import ENGINES
 
-    Attributes:
-        host: interface to bind.
-        port: TCP port.
-        workers: worker processes of the pool (default: one per core).
-        envs: environments preloaded in every worker (comma-separated names).
-        vtools_levels: the folder of the Virtual Tools level files (Original/, Validation/); only
-            Virtual Tools reads it (default: shared/reference/vtools/levels beside the checkout).
-        expert: the expert `/reward` uses when an item names none.
-        expert_split: the training split of the shipped expert to load (the default of `expert_split`).
-        reward: the reward preset of items that name none (`service.vaora.REWARD_PRESETS`).
-        mc_k: rollouts per action of the Monte-Carlo expert.
-        mc_sigma: jitter std of the Monte-Carlo expert, in normalised action units (also the hybrid's).
-        hybrid_k: rollouts per action of the hybrid expert (the learned p refined by jittered rollouts).
-        hybrid_prior: weight of the learned p in the hybrid expert, in rollouts (0: the MC expert).
-        api_key: bearer token(s) required on every route but health (comma-separated; empty: no auth).
-        allowed_hosts: Host headers served (comma-separated; `*`: any; `auto`: loopback names when
-            bound to loopback, else any).
-        header_timeout_s: a request's headers must arrive within this (slow clients are dropped).
-        body_timeout_s: a request's body must arrive within this (408 past it).
-        decoder_processes: helper processes that decode large bodies off the event loop.
-        queue_limit: items accepted but not yet answered; past it a request gets 429.
-        item_timeout_s: per-item deadline in a worker; a worker past it is replaced.
-        worker_start_timeout_s: how long a starting worker may take to preload before it is replaced.
-        max_body_bytes: largest request body (413 past it).
-        max_batch_items: most items in one request (413 past it).
-        max_completion_chars: longest completion (422 for that item past it).
-        max_dqn_actions: most actions in one `/dqn` call (413 past it).
-        outcome_cache_size: outcomes each worker keeps, keyed by (env, task, action, space, tool).
-        chunk_items: most items sent to a worker at once.
-        graceful_timeout_s: how long shutdown waits for accepted work.
-        log_level: logging level.
-        log_json: one JSON object per log line (else plain text).
-        backend: where the workers run: "process" (local processes) or "ray" (actors on a Ray
-            cluster, one per CPU of the cluster unless `workers` is set; needs vaora-service[ray]).
-        ray_address: the cluster of the "ray" backend: "local", "auto", "host:port", or "" for
-            Ray's default (see docs/scale.md).
+        return (None, *ENGINES)
+    from sim.vtools.rollout import ENGINES as VTOOLS_ENGINES
+
+    return VTOOLS_ENGINES
+
+
+class Settings(BaseSettings):
+    """Everything `vaora serve` can be told. Each field is also `VAORA_<FIELD>` in the environment, and a
+    `vaora serve --<field>` flag; the text under each field is its help (`--help`, docs/api.md).
     """
 
-    model_config = SettingsConfigDict(env_prefix="VAORA_", extra="ignore")
+    model_config = SettingsConfigDict(env_prefix="VAORA_", extra="ignore", use_attribute_docstrings=True)
 
     host: str = "127.0.0.1"
+    """Interface to bind."""
     port: int = Field(8000, ge=0, le=65535)
+    """TCP port."""
     workers: int = Field(default_factory=default_workers, ge=1, le=256)
+    """Worker processes of the pool (default: one per core)."""
     envs: str = "phyre,vtools"
+    """Environments preloaded in every worker (comma-separated names, `sim.registry.ENVIRONMENTS`)."""
+    phyre_engine: str = ""
+    """The PHYRE physics: "native" (PHYRE's own Box2D in C++) or "pybox2d" (the fallback); empty: native
+    when installed."""
+    vtools_engine: str = "chipmunk-js"
+    """The Virtual Tools physics: "chipmunk-js" (the original game's engine, under node) or "pymunk"
+    (~4x faster, 95.9% agreement)."""
     vtools_levels: Path = DEFAULT_LEVELS
+    """The folder of the Virtual Tools level files (Original/, Validation/); only Virtual Tools reads it
+    (default: shared/reference/vtools/levels beside the checkout)."""
     expert: ExpertName = "dqn"
+    """The expert `/reward` uses when an item names none."""
     expert_split: ExpertSplitName = "full"
+    """The training split of the shipped expert to load (the default of `expert_split`)."""
     reward: RewardName = DEFAULT_PRESET
+    """The reward preset of items that name none (`service.vaora.REWARD_PRESETS`)."""
     mc_k: int = Field(16, ge=1, le=256)
+    """Rollouts per action of the Monte-Carlo expert."""
     mc_sigma: float = Field(0.02, gt=0, le=0.5)
+    """Jitter std of the Monte-Carlo expert, in normalised action units (also the hybrid's)."""
     hybrid_k: int = Field(4, ge=1, le=256)
+    """Rollouts per action of the hybrid expert (the learned p refined by jittered rollouts)."""
     hybrid_prior: float = Field(2.0, ge=0, le=256, allow_inf_nan=False)
+    """Weight of the learned p in the hybrid expert, in rollouts (0: the MC expert)."""
     api_key: str = Field("", repr=False)
+    """Bearer token(s) required on every route but health (comma-separated; empty: no auth)."""
     allowed_hosts: str = "auto"
+    """Host headers served (comma-separated; `*`: any; `auto`: loopback names when bound to loopback,
+    else any)."""
     header_timeout_s: float = Field(10.0, gt=0)
+    """A request's headers must arrive within this (slow clients are dropped)."""
     body_timeout_s: float = Field(60.0, gt=0)
+    """A request's body must arrive within this (408 past it)."""
     decoder_processes: int = Field(1, ge=0, le=16)
+    """Helper processes that decode large bodies off the event loop."""
     queue_limit: int = Field(DEFAULT_QUEUE_LIMIT, ge=1)
+    """Items accepted but not yet answered; past it a request gets 429."""
     item_timeout_s: float = Field(30.0, gt=0)
+    """Per-item deadline in a worker; a worker past it is replaced."""
     worker_start_timeout_s: float = Field(120.0, gt=0)
+    """How long a starting worker may take to preload before it is replaced."""
     max_body_bytes: int = Field(DEFAULT_MAX_BODY_BYTES, ge=1024)
+    """Largest request body (413 past it)."""
     max_batch_items: int = Field(DEFAULT_MAX_BATCH_ITEMS, ge=1)
+    """Most items in one request (413 past it)."""
     max_completion_chars: int = Field(DEFAULT_MAX_COMPLETION_CHARS, ge=1)
+    """Longest completion (422 for that item past it)."""
     max_dqn_actions: int = Field(100_000, ge=1)
+    """Most actions in one `/dqn` call (413 past it)."""
     outcome_cache_size: int = Field(16_384, ge=0)
+    """Outcomes each worker keeps, keyed by (env, task, action, space, tool)."""
     chunk_items: int = Field(16, ge=1)
+    """Most items sent to a worker at once."""
     graceful_timeout_s: float = Field(30.0, ge=0)
+    """How long shutdown waits for accepted work."""
     log_level: str = "INFO"
+    """Logging level."""
     log_json: bool = True
+    """One JSON object per log line (else plain text)."""
     backend: Literal["process", "ray"] = "process"
+    """Where the workers run: "process" (local processes) or "ray" (actors on a Ray cluster, one per CPU
+    of the cluster unless `workers` is set; needs vaora-service[ray])."""
     ray_address: str = ""
+    """The cluster of the "ray" backend: "local", "auto", "host:port", or "" for Ray's default (see
+    docs/scale.md)."""
 
     @model_validator(mode="after")
     def _consistent(self) -> Settings:
@@ -142,6 +161,14 @@ class Settings(BaseSettings):
             raise ValueError(
                 f"max_batch_items ({self.max_batch_items}) must not exceed queue_limit ({self.queue_limit})"
             )
+        unknown = [name for name in self.env_names() if name not in sim.names()]
+        if unknown:
+            raise ValueError(f"envs: unknown {', '.join(map(repr, unknown))}; known: {', '.join(sim.names())}")
+        for name, value in self.env_options():
+            engine = dict(value).get("engine")
+            known = _engines(name)
+            if engine not in known:
+                raise ValueError(f"{name}_engine: {engine!r} is not one of {', '.join(map(repr, known))}")
         return self
 
     def api_keys(self) -> tuple[str, ...]:
@@ -162,6 +189,11 @@ class Settings(BaseSettings):
     def env_names(self) -> tuple[str, ...]:
         """The preloaded environment names, in order, without blanks."""
         return tuple(name.strip() for name in self.envs.split(",") if name.strip())
+
+    def env_options(self) -> tuple[tuple[str, tuple[tuple[str, str | None], ...]], ...]:
+        """What each preloaded environment is built with (`sim.configure`), as picklable pairs."""
+        engines = {"phyre": self.phyre_engine or None, "vtools": self.vtools_engine}
+        return tuple((name, (("engine", engines[name]),)) for name in self.env_names() if name in engines)
 
     def describe(self) -> str:
         """One line per setting, for the start-up banner."""

@@ -1,7 +1,7 @@
-"""Physics environments (PHYRE ball tier on Box2D, Virtual Tools on pymunk) and their outcomes."""
+"""Physics environments (PHYRE ball tier on Box2D, Virtual Tools on chipmunk-js or pymunk) and their outcomes."""
 
 from sim.outcome import Action, Event, Outcome, Placement, SceneObject, SimulationStatus
-from sim.registry import Environment, get, names
+from sim.registry import Environment, configure, get, names, register
 from sim.scene import Body, Circle, Color, Goal, Polygon, Scene, ShapeType
 
 __all__ = [
@@ -19,6 +19,8 @@ __all__ = [
     "SceneObject",
     "ShapeType",
     "SimulationStatus",
+    "configure",
     "get",
     "names",
+    "register",
 ]

@@ -2,11 +2,10 @@
 
 from __future__ import annotations
 
-import os
-
-from collections.abc import Callable, Sequence
+import importlib
+from collections.abc import Sequence
 from functools import cache
-from typing import Protocol
+from typing import Any, Protocol
 
 from sim.errors import UnknownEnvironmentError
 from sim.outcome import Outcome
@@ -67,38 +66,46 @@ class Environment(Protocol):
         ...
 
 
-def _phyre() -> Environment:
-    from sim.phyre import PhyreEnvironment
-
-    return PhyreEnvironment()
-
-
-# Which physics runs Virtual Tools: "chipmunk-js" (default: the original game's engine under node,
-# 100% agreement on the dev set) or "pymunk" (pymunk 7: ~4x faster, 95.9% agreement).
-VTOOLS_ENGINE_VARIABLE = "VAORA_VTOOLS_ENGINE"
+# Every environment: its name -> "module:class" of its `Environment`, imported on first use. Adding one
+# is its own package (e.g. sim/craft/) plus one line here (or a `register` call).
+ENVIRONMENTS: dict[str, str] = {
+    "phyre": "sim.phyre:PhyreEnvironment",
+    "vtools": "sim.vtools:VToolsEnvironment",
+}
+_OPTIONS: dict[str, dict[str, Any]] = {}  # constructor keywords per environment (`configure`)
 
 
-def _vtools() -> Environment:
-    from sim.vtools import VToolsEnvironment
+def register(name: str, factory: str) -> None:
+    """Add an environment: `factory` is "module:class" (a class or function taking its options)."""
+    if name in ENVIRONMENTS:
+        raise ValueError(f"env {name!r} is registered already")
+    ENVIRONMENTS[name] = factory
 
-    return VToolsEnvironment(engine=os.environ.get(VTOOLS_ENGINE_VARIABLE, "chipmunk-js"))
 
+def configure(name: str, **options: Any) -> None:
+    """The keywords an environment is built with (e.g. `engine="pymunk"`); the next `get` uses them.
 
-_FACTORIES: dict[str, Callable[[], Environment]] = {"phyre": _phyre, "vtools": _vtools}
+    The caller's settings decide them (`service.settings.Settings.env_options`): nothing in `sim` reads
+    the process environment.
+    """
+    if _OPTIONS.get(name, {}) != options:
+        _OPTIONS[name] = dict(options)
+        get.cache_clear()
 
 
 def names() -> tuple[str, ...]:
     """The registered environment names."""
-    return tuple(sorted(_FACTORIES))
+    return tuple(sorted(ENVIRONMENTS))
 
 
 @cache
 def get(name: str) -> Environment:
-    """The environment registered under `name` (built once per process)."""
+    """The environment registered under `name` (built once per process, with its `configure` options)."""
     try:
-        factory = _FACTORIES[name]
+        factory = ENVIRONMENTS[name]
     except (KeyError, TypeError):
         raise UnknownEnvironmentError(
             f"unknown env {name!r}; known: {', '.join(names())}"
         ) from None
-    return factory()
+    module, _, attr = factory.partition(":")
+    return getattr(importlib.import_module(module), attr)(**_OPTIONS.get(name, {}))

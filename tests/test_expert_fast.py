@@ -83,7 +83,7 @@ def test_p_is_the_same_whatever_the_batch(split: str, task: str, seed: int, cuts
     order = rng.permutation(len(actions))
     shuffled = np.empty(len(actions))
     for part in np.split(order, np.unique(np.clip(cuts, 1, len(actions) - 1))):
-        shuffled[part] = model.p_success(task, actions[part], block=int(rng.integers(1, 100)))
+        shuffled[part] = model.p_success(task, actions[part])
     assert np.array_equal(shuffled, alone)
     one = int(rng.integers(len(actions)))
     assert model.p_success(task, actions[one:one + 1])[0] == alone[one]

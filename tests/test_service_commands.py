@@ -7,7 +7,6 @@ import subprocess
 import sys
 from pathlib import Path
 
-from service.commands.serve import FLAGS
 from service.settings import Settings
 from service.vaora import score
 from sim import get
@@ -61,9 +60,34 @@ def test_reward_command_scores_in_order_and_reports_bad_lines(tmp_path: Path) ->
     assert "scored 7 lines, 4 with errors" in run.stderr
 
 
-def test_every_flag_is_a_setting_and_env_vars_are_read(monkeypatch) -> None:
-    fields = set(Settings.model_fields)
-    assert {name for name, _, _ in FLAGS} <= fields
+def test_serve_help_lists_every_setting_with_its_default_and_help() -> None:
+    run = subprocess.run([sys.executable, "-m", "service", "serve", "--help"], cwd=ROOT, capture_output=True,
+                         text=True, timeout=60)
+    assert run.returncode == 0, run.stderr
+    text = "".join(run.stdout.split())  # argparse wraps lines (at spaces and hyphens): compare without spaces
+    for name, field in Settings.model_fields.items():
+        variable = f"VAORA_{name.upper()}"
+        assert variable in text, name
+        if name == "api_key":  # a secret: the environment only, never a flag (it would show in `ps`)
+            assert "--api-key" not in text
+            continue
+        assert f"--{name.replace('_', '-')}" in text, name
+        assert "".join(field.description.split()).rstrip(".") in text, name
+        if field.default_factory is None:
+            assert "".join(f"default {field.default!r}; {variable}".split()) in text, name
+
+
+def test_a_flag_overrides_its_variable(monkeypatch) -> None:
+    from service.commands.main import build_parser
+    from service.commands.serve import settings_from
+
+    monkeypatch.setenv("VAORA_MC_K", "5")
+    monkeypatch.setenv("VAORA_EXPERT", "none")
+    settings = settings_from(build_parser().parse_args(["serve", "--mc-k", "7", "--no-log-json"]))
+    assert (settings.mc_k, settings.expert, settings.log_json) == (7, "none", False)
+
+
+def test_env_vars_are_read(monkeypatch) -> None:
     monkeypatch.setenv("VAORA_WORKERS", "3")
     monkeypatch.setenv("VAORA_EXPERT", "none")
     settings = Settings()

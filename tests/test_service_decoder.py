@@ -9,7 +9,8 @@ import pytest
 
 import service.http.decoder as decoder_module
 from service.http.decoder import INLINE_BODY_BYTES, Decoder
-from service.http.edge.types import Decoded, Limits
+from service.http.edge.types import Decoded
+from service.http.limits import Limits
 from service.settings import Settings
 
 ITEM = {"task_id": "00000:000", "completion": "<action>[80, 120, 12]</action>" + " " * 400, "expert": "none"}

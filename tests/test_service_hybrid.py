@@ -16,7 +16,8 @@ from expert.mc import jittered
 from expert.validity import valid_mask
 from service.errors import ItemError
 from service.http.edge import decode
-from service.http.edge.types import Decoded, Limits
+from service.http.edge.types import Decoded
+from service.http.limits import Limits
 from service.settings import Settings
 from sim.phyre.tasks import load_scene
 
@@ -105,7 +106,7 @@ def test_budget_edge_is_k_rollouts_per_action(expert: str, k: int) -> None:
         raw = json.dumps({"task_id": TASK, "actions": [[0.5, 0.5, 0.5]] * n, "expert": expert}).encode()
         decoded = decode("dqn", raw, limits)
         if ok:
-            assert isinstance(decoded, Decoded) and decoded.entries[0].expert.k == k
+            assert isinstance(decoded, Decoded) and decoded.entries[0].expert.option(f"{expert}_k") == k
         else:
             assert isinstance(decoded, ItemError) and decoded.code == "limit_exceeded"
 
@@ -114,7 +115,7 @@ def test_the_hybrid_choice_carries_its_settings() -> None:
     limits = Limits.of(Settings(hybrid_k=7, hybrid_prior=0.5, mc_sigma=0.03, expert_split="cross2"))
     raw = json.dumps({"task_id": TASK, "actions": [[0.5, 0.5, 0.5]], "expert": "hybrid"}).encode()
     choice = decode("dqn", raw, limits).entries[0].expert
-    got = (choice.name, choice.split, choice.k, choice.sigma, choice.prior)
+    got = (choice.name, choice.split, *(choice.option(s) for s in ("hybrid_k", "mc_sigma", "hybrid_prior")))
     assert got == ("hybrid", "cross2", 7, 0.03, 0.5)
 
 
@@ -137,7 +138,7 @@ def test_a_chunks_hybrid_items_share_one_learned_pass(monkeypatch: pytest.Monkey
     items = [{"task_id": TASK, "completion": f"<action>{a}</action>", "expert": "hybrid"} for a in pixels]
     jobs = list(decode("reward", json.dumps({"items": items}).encode(), limits).entries)
     gate = worker_state().gate
-    model = gate._learned_model(split)
+    model = gate.learned_model(split)
     calls: list[int] = []
     original = model.p_success
 
@@ -158,5 +159,5 @@ def test_a_chunks_hybrid_items_share_one_learned_pass(monkeypatch: pytest.Monkey
         if answer["status"] == "INVALID":
             assert answer["p_success"] == 0.0
         else:
-            want = direct.p_success(TASK, np.asarray([action], dtype=np.float64), "pixel", block=64)[0]
+            want = direct.p_success(TASK, np.asarray([action], dtype=np.float64), "pixel")[0]
             assert answer["p_success"] == want

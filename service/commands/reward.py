@@ -15,7 +15,7 @@ def run(args: argparse.Namespace) -> int:
         print("--workers sizes the local pool; with --ray every CPU of the cluster works", file=sys.stderr)
         return 2
     from service.http.edge.reward import reward_job
-    from service.http.edge.types import Limits
+    from service.http.limits import Limits
     from service.http.schemas import RewardItemIn
     from service.settings import Settings
 
@@ -39,14 +39,16 @@ def run(args: argparse.Namespace) -> int:
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     """Add `vaora reward`."""
-    from service.settings import EXPERTS
+    from service.registry import experts
+    from service.registry.splits import EXPERT_SPLITS
     from service.vaora.presets import REWARD_PRESETS
 
+    names = "|".join(f'"{name}"' for name in experts.names())
     parser = subparsers.add_parser(
         "reward",
         help="score a JSONL file of completions (no server)",
         description='Input lines: /reward items, {"env": "phyre", "task_id": "00000:000", "completion": '
-        '"...", "expert"?: "dqn"|"mc"|"hybrid"|"sim"|"none", "expert_split"?, "reward"?: preset, '
+        f'"...", "expert"?: {names}, "expert_split"?, "reward"?: preset, '
         '"config"?: {...}} or {"outcome": {...}, "completion": "..."}, plus an optional "id" echoed back. Output lines: '
         'the input without the completion, plus "reward" (the /reward breakdown) or "error". '
         "A bad line gets an error; the run goes on.",
@@ -56,12 +58,12 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--workers", type=int, default=0, help="worker processes (default: one per core)")
     parser.add_argument(
         "--expert",
-        choices=EXPERTS,
+        choices=experts.names(),
         default=None,
         help="expert for lines that name none (default VAORA_EXPERT, dqn)",
     )
     parser.add_argument(
-        "--expert-split", choices=("full", "cross1", "cross2", "cross3"), default=None,
+        "--expert-split", choices=EXPERT_SPLITS, default=None,
         help="learned expert for lines that name none (default VAORA_EXPERT_SPLIT, full)",
     )
     parser.add_argument(

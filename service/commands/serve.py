@@ -4,43 +4,24 @@ from __future__ import annotations
 
 import argparse
 import sys
+import typing
 from typing import Any
 
 from service.settings import Settings
 
-# Flags -> Settings fields; every field is also VAORA_<FIELD> in the environment.
-FLAGS: tuple[tuple[str, type, str], ...] = (
-    ("host", str, "interface to bind"),
-    ("port", int, "TCP port"),
-    ("workers", int, "worker processes (default: one per core)"),
-    ("envs", str, "environments preloaded in each worker, comma-separated"),
-    ("expert", str, "default expert of /reward: dqn, mc, hybrid, sim or none"),
-    ("expert_split", str, "split of the shipped expert to load: full, cross1, cross2 or cross3"),
-    ("reward", str, "default reward preset: vaora, vaora-rg-rp, vaora-rg-rc, vaora-rg, eg or binary"),
-    ("mc_k", int, "rollouts per action of the Monte-Carlo expert"),
-    ("mc_sigma", float, "jitter std of the Monte-Carlo expert (normalised units)"),
-    ("hybrid_k", int, "rollouts per action of the hybrid expert"),
-    ("hybrid_prior", float, "weight of the learned p in the hybrid expert, in rollouts"),
-    ("allowed_hosts", str, "Host headers served, comma-separated ('*': any; 'auto': loopback names on loopback)"),
-    ("header_timeout_s", float, "seconds a request's headers may take"),
-    ("body_timeout_s", float, "seconds a request's body may take"),
-    ("queue_limit", int, "items accepted and not yet answered before 429"),
-    ("item_timeout_s", float, "per-item deadline in seconds"),
-    ("max_body_bytes", int, "largest request body"),
-    ("max_batch_items", int, "most items per request"),
-    ("max_completion_chars", int, "longest completion"),
-    ("max_dqn_actions", int, "most actions per /dqn call"),
-    ("outcome_cache_size", int, "outcomes cached per worker"),
-    ("log_level", str, "logging level"),
-    ("backend", str, "where workers run: process, or ray (actors on a Ray cluster)"),
-    ("ray_address", str, "Ray cluster of --backend ray: local, auto or HOST:PORT"),
-)
+# Secrets are read from the environment only: a flag would show them in `ps`.
+ENV_ONLY = ("api_key",)
+
+
+def flags() -> dict[str, Any]:
+    """The `Settings` fields that are flags, by field name (every field but `ENV_ONLY`)."""
+    return {name: field for name, field in Settings.model_fields.items() if name not in ENV_ONLY}
 
 
 def settings_from(args: argparse.Namespace) -> Settings:
     """Settings from the environment, overridden by the flags given."""
     overrides: dict[str, Any] = {
-        name: getattr(args, name) for name, _, _ in FLAGS if getattr(args, name) is not None
+        name: getattr(args, name) for name in flags() if getattr(args, name) is not None
     }
     if args.plain_logs:
         overrides["log_json"] = False
@@ -96,19 +77,36 @@ def run(args: argparse.Namespace) -> int:
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
-    """Add `vaora serve`."""
+    """Add `vaora serve`: one flag per setting (`Settings.model_fields`), with its help and default."""
     parser = subparsers.add_parser(
         "serve",
         help="start the HTTP reward server",
-        description="Every flag is also an environment variable VAORA_<NAME>.",
+        description="Every flag is also an environment variable VAORA_<NAME>; a flag wins over the variable.",
+        epilog="Environment only: " + "; ".join(
+            f"VAORA_{name.upper()}: {_help(Settings.model_fields[name])}" for name in ENV_ONLY),
     )
-    for name, kind, text in FLAGS:
-        parser.add_argument(
-            "--" + name.replace("_", "-"),
-            dest=name,
-            type=kind,
-            default=None,
-            help=f"{text} (VAORA_{name.upper()})",
-        )
+    for name, field in flags().items():
+        parser.add_argument("--" + name.replace("_", "-"), dest=name, default=None, help=(
+            f"{_help(field)} (default {_default(field)}; VAORA_{name.upper()})"), **_kind(field))
     parser.add_argument("--plain-logs", action="store_true", help="plain-text logs instead of JSON lines")
     parser.set_defaults(func=run)
+
+
+def _help(field: Any) -> str:
+    return " ".join((field.description or "").split()).rstrip(".").replace("%", "%%")
+
+
+def _default(field: Any) -> str:
+    if field.default_factory is not None:
+        return f"{field.default_factory()} here"
+    return repr(field.default).replace("%", "%%")
+
+
+def _kind(field: Any) -> dict[str, Any]:
+    """argparse's `type`/`choices`/`action` for a field's annotation."""
+    annotation = field.annotation
+    if typing.get_origin(annotation) is typing.Literal:
+        return {"choices": typing.get_args(annotation)}
+    if annotation is bool:
+        return {"action": argparse.BooleanOptionalAction}
+    return {"type": annotation}

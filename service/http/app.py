@@ -18,7 +18,7 @@ from service import logging as service_logging
 from service.errors import ItemError, ServiceError, from_validation_errors
 from service.http.decoder import Decoder
 from service.http.deps import Runtime, strict_query
-from service.http.edge.types import Limits
+from service.http.limits import Limits
 from service.http.metrics import Metrics
 from service.http.middleware import DOCS_ASSETS, EdgeMiddleware, error_response
 from service.http.openapi import HAND_READ_MODELS, component_schemas
@@ -60,11 +60,13 @@ def _install_error_handlers(app: FastAPI) -> None:
 
 
 
-def _load_envs(names: tuple[str, ...]) -> dict[str, Any]:
+def _load_envs(settings: Settings) -> dict[str, Any]:
     import sim
 
+    for name, options in settings.env_options():
+        sim.configure(name, **dict(options))
     envs = {}
-    for name in names:
+    for name in settings.env_names():
         env = sim.get(name)
         env.task_ids()
         envs[name] = env
@@ -95,7 +97,7 @@ def worker_spec(settings: Settings, expert: bool = True) -> WorkerSpec:
     """What each worker preloads, from the settings; `expert=False` skips the expert."""
     return WorkerSpec(
         envs=settings.env_names(), expert_split=settings.expert_split if expert else "",
-        cache_size=settings.outcome_cache_size,
+        cache_size=settings.outcome_cache_size, env_options=settings.env_options(),
     )
 
 
@@ -117,7 +119,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         pool.start()
         decoder.start()
         try:
-            runtime.envs = await asyncio.to_thread(_load_envs, settings.env_names())
+            runtime.envs = await asyncio.to_thread(_load_envs, settings)
         except Exception as exc:  # /readyz reports it; the server still answers
             runtime.load_error = f"loading envs failed: {type(exc).__name__}: {exc}"
             log.error(runtime.load_error)

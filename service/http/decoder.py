@@ -15,7 +15,8 @@ from typing import Any
 
 from service.errors import ItemError, item_error
 from service.http.edge import decode
-from service.http.edge.types import Decoded, Limits
+from service.http.edge.types import Decoded
+from service.http.limits import Limits
 
 # Below this a body decodes in a few milliseconds (~5 ms at 256 KB): inline is cheaper than a round trip.
 INLINE_BODY_BYTES = 256 * 1024

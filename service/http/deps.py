@@ -12,7 +12,8 @@ from starlette.requests import ClientDisconnect
 
 from service.errors import ItemError, ServiceError, item_error
 from service.http.decoder import Decoder
-from service.http.edge.types import Decoded, Limits
+from service.http.edge.types import Decoded
+from service.http.limits import Limits
 from service.http.metrics import Metrics
 from service.pool.pool import WorkerPool
 from service.pool.state import PoolClosedError, QueueFullError

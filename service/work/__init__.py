@@ -1,10 +1,9 @@
 """The pool's per-item work: jobs (`jobs`), the expert gate (`gate`), the worker's state (`state`),
 the reward core (`reward`), the multi-turn handler (`feedback`) and the dispatcher (`handlers`)."""
 
-from service.work.gate import EXPERT_BLOCK, ExpertUnavailableError, Gate
+from service.work.gate import ExpertUnavailableError, Gate
 from service.work.handlers import pool_error, run_job
 from service.work.jobs import (
-    EXPERT_ENVS,
     Done,
     DqnJob,
     ExpertChoice,
@@ -17,8 +16,6 @@ from service.work.reward import prepare_chunk
 from service.work.state import init_worker
 
 __all__ = [
-    "EXPERT_BLOCK",
-    "EXPERT_ENVS",
     "Done",
     "DqnJob",
     "ExpertChoice",

@@ -13,7 +13,7 @@ from typing import Any
 from service.errors import ItemError
 from service.vaora.episode import episode_reward
 from service.work.jobs import Done, FeedbackJob
-from service.work.reward import reward_value, score_job
+from service.work.reward import COMPLETION_SPACE, reward_value, score_job
 from sim.narration import feedback
 
 
@@ -38,7 +38,7 @@ def run_feedback(job: FeedbackJob) -> Done | ItemError:
     if last.reward is not None:
         value["reward"] = reward_value(last.reward, turns[-1])
         reasoning = turns[-1].reasoning
-        action, space, tool = reasoning.action, "pixel", last.reward.tool
+        action, space, tool = reasoning.action, COMPLETION_SPACE, last.reward.tool
         unplayable = reasoning.action_error
     else:
         action, space, tool = last.action, last.action_space or env.action_spaces[0], last.tool

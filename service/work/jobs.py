@@ -7,14 +7,6 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-# The shipped experts are trained on PHYRE tasks (expert/README.md); other envs are gated by "sim".
-EXPERT_ENVS = ("phyre",)
-LEARNED = "dqn"
-MONTE_CARLO = "mc"
-HYBRID = "hybrid"  # the learned p as a prior, refined by K jittered rollouts (expert.HybridExpert)
-MODEL_EXPERTS = (LEARNED, MONTE_CARLO, HYBRID)  # experts with a model of the task (PHYRE only)
-OUTCOME = "outcome"  # p comes with the caller's outcome
-
 
 @dataclass(frozen=True, slots=True)
 class Done:
@@ -33,11 +25,13 @@ class WorkerSpec:
         envs: environments whose tasks are loaded up front.
         expert_split: split of the shipped expert to load ("" to skip loading it).
         cache_size: outcomes kept per worker, keyed by (env, task, action, space, tool).
+        env_options: what each env is built with (`Settings.env_options`, e.g. its engine).
     """
 
     envs: tuple[str, ...]
     expert_split: str = "full"
     cache_size: int = 16_384
+    env_options: tuple[tuple[str, tuple[tuple[str, Any], ...]], ...] = ()
 
 
 @dataclass(frozen=True, slots=True)
@@ -45,19 +39,22 @@ class ExpertChoice:
     """Which expert gives p, decided once at the edge.
 
     Attributes:
-        name: `dqn` (learned), `mc` (Monte-Carlo), `hybrid` (learned prior + rollouts), `sim` (1 if
-            solved), `none` (1), `outcome` (the caller's `p_success`).
-        split: the learned expert's split (`full`, `cross1`...), for `dqn` and `hybrid`.
-        k: rollouts per action, for `mc` and `hybrid`.
-        sigma: jitter std in normalised units, for `mc` and `hybrid`.
-        prior: weight of the learned p in rollouts, for `hybrid` only.
+        name: a registered expert (`service.registry.experts.EXPERTS`), or `outcome` (the caller's p).
+        split: the learned checkpoint (`full`, `cross1`...), for the experts that read one.
+        options: the expert's settings at the edge, as (setting, value) pairs (e.g. `mc_k`).
     """
 
     name: str
     split: str | None = None
-    k: int = 0
-    sigma: float = 0.0
-    prior: float = 0.0
+    options: tuple[tuple[str, float], ...] = ()
+
+    def option(self, name: str) -> float:
+        """The value of one of the expert's settings.
+
+        Raises:
+            KeyError: the expert was not given that setting.
+        """
+        return dict(self.options)[name]
 
 
 @dataclass(frozen=True, slots=True)

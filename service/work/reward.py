@@ -11,15 +11,20 @@ from typing import Any
 import numpy as np
 
 from service.errors import ItemError, item_error
-from service.work.jobs import HYBRID, LEARNED, OUTCOME, Done, ExpertChoice, RewardJob
+from service.registry import experts
+from service.registry.experts import LEARNED, OUTCOME
+from service.work.jobs import Done, ExpertChoice, RewardJob
 from service.work.state import outcome_of, worker_state
+
+# A completion's `<action>` is in the prompt's image pixels (every env's prompt asks for it so).
+COMPLETION_SPACE = "pixel"
 
 
 def prepare_chunk(jobs: list[Any]) -> None:
     """Parse each reward item of a chunk once, and ask the learned expert once per (split, task).
 
-    Items gated by the hybrid expert share that pass: their prior is the learned p (its rollouts are
-    per action and run with the item).
+    Every expert that reads the learned model (`learned` in the registry: the hybrid's prior) shares that
+    pass; rollouts are per action and run with the item.
     """
     from service.vaora import parse
 
@@ -31,12 +36,13 @@ def prepare_chunk(jobs: list[Any]) -> None:
             continue
         reasoning = parse(job.completion, job.config)
         state.parsed[id(job)] = reasoning
-        if job.expert.name in (LEARNED, HYBRID) and job.outcome is None and reasoning.action_error is None:
-            learned = ExpertChoice(LEARNED, job.expert.split)  # the hybrid's prior is the learned p
+        kind = experts.EXPERTS.get(job.expert.name)
+        if kind is not None and kind.learned and job.outcome is None and reasoning.action_error is None:
+            learned = ExpertChoice(LEARNED, job.expert.split)
             groups.setdefault((learned, job.task_id), []).append(reasoning.action)
     for (choice, task_id), actions in groups.items():
         try:
-            state.gate.p_success(choice, task_id, np.asarray(actions), "pixel", cache=True)
+            state.gate.p_success(choice, task_id, np.asarray(actions), COMPLETION_SPACE, cache=True)
         except Exception:  # each item then answers its own error
             continue
 
@@ -86,20 +92,19 @@ def score_job(job: RewardJob) -> Scored | ItemError:
         if reasoning.action_error is not None:  # nothing to run: the gate is 0 whatever p says
             outcome = build_outcome(env.scene(job.task_id), None, None)
         else:
-            outcome, hit = outcome_of(env, job.task_id, reasoning.action, "pixel", job.tool)
+            outcome, hit = outcome_of(env, job.task_id, reasoning.action, COMPLETION_SPACE, job.tool)
             rollouts, hits = int(not hit), int(hit)
     choice = job.expert
-    if choice.name == OUTCOME:
+    kind = None if choice.name == OUTCOME else experts.get(choice.name)
+    if kind is None:
         p = job.p
-    elif choice.name == "none":
-        p = 1.0
-    elif choice.name == "sim":
-        p = 1.0 if outcome.status is SimulationStatus.SOLVED else 0.0
+    elif kind.of_outcome is not None:
+        p = kind.of_outcome(outcome)
     elif reasoning.action_error is not None or outcome.status in (None, SimulationStatus.INVALID):
         p = 0.0  # the gate is 0 without a valid, executed action: no expert call
     else:
         action = np.asarray([reasoning.action], dtype=np.float64)
-        p = float(state.gate.p_success(choice, outcome.task_id, action, "pixel", cache=True)[0])
+        p = float(state.gate.p_success(choice, outcome.task_id, action, COMPLETION_SPACE, cache=True)[0])
     try:
         breakdown = score_reasoning(reasoning, outcome, p, job.config, job.preset)
     except ValueError as exc:  # e.g. a non-finite number the edge let through: the item's error

@@ -7,8 +7,9 @@ from collections import OrderedDict
 from dataclasses import dataclass, field
 from typing import Any
 
+from service.registry.experts import LEARNED
 from service.work.gate import Gate
-from service.work.jobs import LEARNED, WorkerSpec
+from service.work.jobs import WorkerSpec
 
 
 @dataclass(eq=False)
@@ -35,6 +36,8 @@ def init_worker(spec: WorkerSpec) -> dict[str, Any]:
     os.environ.setdefault("MKL_NUM_THREADS", "1")
     import sim
 
+    for name, options in spec.env_options:
+        sim.configure(name, **dict(options))
     tasks = {}
     for name in spec.envs:
         env = sim.get(name)

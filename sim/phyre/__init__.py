@@ -8,7 +8,7 @@ from importlib import resources
 from sim import render
 from sim.outcome import Outcome
 from sim.phyre.actions import ACTION_SPACES, map_action
-from sim.phyre.rollout import ball_body, outcome_of, run, simulate
+from sim.phyre.rollout import ball_body, make_engine, outcome_of, run, simulate
 from sim.phyre.tasks import all_task_ids, load_scene, split_names, split_task_ids
 from sim.replay import Replay
 from sim.scene import Body, Scene
@@ -21,6 +21,11 @@ class PhyreEnvironment:
 
     name = "phyre"
     action_spaces = ACTION_SPACES
+
+    def __init__(self, engine: str | None = None) -> None:
+        """`engine`: "native" or "pybox2d" (`sim.phyre.rollout.ENGINES`); None: the native core when installed."""
+        self.engine_name = engine
+        self._engine = None if engine is None else make_engine(engine)
 
     def task_ids(self, split: str | None = None) -> tuple[str, ...]:
         """All 2,500 ids, or a split's (see `splits()`)."""
@@ -38,7 +43,7 @@ class PhyreEnvironment:
         self, task_id: str, action: Sequence[float], action_space: str, tool: str | None = None
     ) -> Outcome:
         """Run one ball action (`tool` is ignored: PHYRE has one action object)."""
-        return simulate(task_id, action, action_space)
+        return simulate(task_id, action, action_space, engine=self._engine)
 
     def _ball(self, task_id: str, action: Sequence[float] | None, action_space: str | None) -> Body | None:
         if action is None:
@@ -57,7 +62,7 @@ class PhyreEnvironment:
         self, task_id: str, action: Sequence[float], action_space: str, tool: str | None = None
     ) -> Replay:
         """Run one ball action keeping frames every `render.GIF_FRAME_EVERY` steps (`tool` is ignored)."""
-        rollout = run(task_id, action, action_space, frame_every=render.GIF_FRAME_EVERY)
+        rollout = run(task_id, action, action_space, frame_every=render.GIF_FRAME_EVERY, engine=self._engine)
         ball = None if rollout.ball is None or rollout.invalid_reason == "out_of_range" else (
             ball_body(rollout.scene, rollout.ball))
         frames = () if rollout.trace is None else rollout.trace.frames

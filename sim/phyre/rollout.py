@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import os
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -16,7 +15,6 @@ from sim.scene import Body, Circle, Color, Scene, ShapeType
 
 MAX_STEPS = 1000  # kMaxSteps, `src/simulator/task_utils.h:35`
 ENGINES = ("native", "pybox2d")
-ENGINE_VARIABLE = "VAORA_PHYRE_ENGINE"
 
 
 def make_engine(name: str | None = None) -> Engine:
@@ -40,7 +38,8 @@ def make_engine(name: str | None = None) -> Engine:
     raise ValueError(f"unknown PHYRE engine {name!r}: expected one of {ENGINES}")
 
 
-ENGINE = make_engine(os.environ.get(ENGINE_VARIABLE) or None)
+# The default of `run` (the native core when installed); `PhyreEnvironment(engine=...)` picks another.
+ENGINE = make_engine()
 
 
 @dataclass(frozen=True, slots=True)
@@ -62,8 +61,10 @@ def ball_body(scene: Scene, ball: Ball) -> Body:
     )
 
 
-def run(task_id: str, action: Sequence[float], action_space: str, frame_every: int = 0) -> Rollout:
-    """Map, validate and simulate one action (INVALID ones are not simulated)."""
+def run(
+    task_id: str, action: Sequence[float], action_space: str, frame_every: int = 0, engine: Engine | None = None
+) -> Rollout:
+    """Map, validate and simulate one action (INVALID ones are not simulated) on `engine` (default `ENGINE`)."""
     scene = load_scene(task_id)
     mapped = map_action(action, action_space)
     if mapped.invalid_reason is not None:
@@ -71,7 +72,7 @@ def run(task_id: str, action: Sequence[float], action_space: str, frame_every: i
     assert mapped.ball is not None
     if occluded_body(scene, mapped.ball) is not None:
         return Rollout(scene, mapped.ball, OCCLUDES_BODY, None)
-    trace = ENGINE.rollout(scene, ball_body(scene, mapped.ball), MAX_STEPS, frame_every)
+    trace = (engine or ENGINE).rollout(scene, ball_body(scene, mapped.ball), MAX_STEPS, frame_every)
     return Rollout(scene, mapped.ball, None, trace)
 
 
@@ -106,9 +107,11 @@ def outcome_of(rollout: Rollout) -> Outcome:
     return build_outcome(rollout.scene, action, rollout.trace, rollout.invalid_reason)
 
 
-def simulate(task_id: str, action: Sequence[float], action_space: str = "normalized") -> Outcome:
+def simulate(
+    task_id: str, action: Sequence[float], action_space: str = "normalized", engine: Engine | None = None
+) -> Outcome:
     """Run one action and return its Outcome."""
-    return outcome_of(run(task_id, action, action_space))
+    return outcome_of(run(task_id, action, action_space, engine=engine))
 
 
 def simulate_many(

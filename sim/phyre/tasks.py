@@ -23,6 +23,8 @@ PAPER_TEST_TEMPLATES = {
     "cross2": ("00000", "00001", "00003", "00012", "00014"),
     "cross3": ("00000", "00001", "00002", "00009", "00015"),
 }
+# The task sets a model of the tasks is trained on: all of them, or the training side of a paper split.
+TRAINING_SPLITS = ("full", *PAPER_TEST_TEMPLATES)
 
 
 def _body(index: int, raw: dict) -> Body:

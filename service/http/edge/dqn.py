@@ -11,7 +11,8 @@ from service.http.edge.reward import choice_of, rollouts_per_action
 from service.http.edge.types import Decoded, Limits
 from service.http.schemas import DqnIn
 from service.http.strict import validate
-from service.work.jobs import EXPERT_ENVS, DqnJob
+from service.registry import experts
+from service.work.jobs import DqnJob
 
 DQN_ACTION_SPACE = "normalized"  # PHYRE's first action space (sim.phyre), the expert's own
 
@@ -25,9 +26,10 @@ def read_dqn(body: Any, limits: Limits) -> Decoded | ItemError:
         "invalid", "body", "body: must be a JSON object")
     if isinstance(item, ItemError):
         return item
-    if item.env not in EXPERT_ENVS:
+    kind = experts.get(item.expert)
+    if not kind.covers(item.env):
         return item_error("expert_unsupported", "env", f"env: expert {item.expert!r} covers "
-                          f"{', '.join(EXPERT_ENVS)} only, not {item.env[:64]!r}")
+                          f"{', '.join(kind.envs or ())} only, not {item.env[:64]!r}")
     n = len(item.actions)
     if n > limits.max_dqn_actions:
         return item_error("limit_exceeded", "actions",

@@ -8,16 +8,10 @@ from service.errors import ItemError, item_error
 from service.http.edge.types import Decoded, Limits, read_jobs
 from service.http.schemas import RewardItemIn
 from service.http.strict import field_path
-from service.work.jobs import (
-    EXPERT_ENVS,
-    HYBRID,
-    LEARNED,
-    MODEL_EXPERTS,
-    MONTE_CARLO,
-    OUTCOME,
-    ExpertChoice,
-    RewardJob,
-)
+from service.registry import experts
+from service.registry.experts import FALLBACK, OUTCOME
+from service.registry.splits import checkpoint_of
+from service.work.jobs import ExpertChoice, RewardJob
 
 
 def read_reward(body: Any, limits: Limits) -> Decoded | ItemError:
@@ -68,41 +62,37 @@ def _expert_choice(
 ) -> ExpertChoice | ItemError:
     """Who gives p: the named expert, else the caller's outcome, else the server's default.
 
-    The learned, MC and hybrid experts cover `EXPERT_ENVS`; an item of another env that names no expert
-    is gated by the simulator (`sim`), one that names them is refused.
+    An item of an env the default expert does not cover is gated by `FALLBACK` (the simulator); one that
+    names such an expert is refused.
     """
     if item.expert is None and item.outcome is not None:
         return ExpertChoice(OUTCOME)
     name = item.expert or limits.expert
-    if name in MODEL_EXPERTS and env not in EXPERT_ENVS:
+    kind = experts.get(name)
+    if not kind.covers(env):
         if item.expert is None:
-            return ExpertChoice("sim")
+            return choice_of(FALLBACK, None, limits)
         where = field_path(prefix, "expert")
         return item_error("expert_unsupported", where, f"{where}: expert {name!r} covers "
-                          f"{', '.join(EXPERT_ENVS)} only, not env {env[:64]!r}; use expert 'sim' or 'none'")
-    if name in MODEL_EXPERTS and task_id is None:
+                          f"{', '.join(kind.envs or ())} only, not env {env[:64]!r}; use expert 'sim' or 'none'")
+    if kind.model is not None and task_id is None:
         where = field_path(prefix, "outcome", "task_id")
         return item_error("bad_outcome", where, f"{where}: needed to ask expert {name!r}")
     return choice_of(name, item.expert_split, limits)
 
 
 def choice_of(name: str, split: str | None, limits: Limits) -> ExpertChoice:
-    """The ExpertChoice of an expert name; a side of a paper split (`cross1-test`) names its split."""
-    if name == LEARNED:
-        return ExpertChoice(LEARNED, split=(split or limits.expert_split).partition("-")[0])
-    if name == MONTE_CARLO:
-        return ExpertChoice(MONTE_CARLO, k=limits.mc_k, sigma=limits.mc_sigma)
-    if name == HYBRID:
-        return ExpertChoice(HYBRID, split=(split or limits.expert_split).partition("-")[0], k=limits.hybrid_k,
-                            sigma=limits.mc_sigma, prior=limits.hybrid_prior)
-    return ExpertChoice(name)
+    """The ExpertChoice of a registered expert: its split (a side of a paper split, `cross1-test`, names
+    its split) and its settings' values."""
+    kind = experts.get(name)
+    return ExpertChoice(
+        name,
+        split=checkpoint_of(split or limits.expert_split) if kind.learned else None,
+        options=tuple((setting, getattr(limits, setting)) for setting in kind.settings),
+    )
 
 
 def rollouts_per_action(name: str, limits: Limits) -> tuple[int, str]:
     """Rollouts an expert runs per scored action, and the setting that says so (0, "" for none)."""
-    if name == MONTE_CARLO:
-        return limits.mc_k, "VAORA_MC_K"
-    if name == HYBRID:
-        return limits.hybrid_k, "VAORA_HYBRID_K"
-    return 0, ""
-
+    setting = experts.get(name).rollouts
+    return (0, "") if setting is None else (getattr(limits, setting), f"VAORA_{setting.upper()}")

@@ -1,60 +1,14 @@
-"""What every edge reader shares: the limits it reads, the decoded request, the item envelope."""
+"""What every edge reader shares: the decoded request and the item envelope (the limits: `service.http.limits`)."""
 
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
 from typing import Any
 
 from service.errors import ItemError, item_error
-from service.http.schemas import (
-    MAX_ACTION_VALUES,
-    MAX_MAGNITUDE,
-    MAX_OBJECTS_PER_NAME,
-    MAX_OUTCOME_EVENTS,
-    MAX_OUTCOME_OBJECTS,
-)
+from service.http.limits import Limits
 from service.http.strict import batch_items, validate
-
-# The MC and hybrid experts run K rollouts per action (~3 ms each): 4096 rollouts ~ 12 s of one core,
-# inside the default 30 s item deadline.
-MAX_MC_ROLLOUTS = 4096
-
-
-@dataclass(frozen=True, slots=True)
-class Limits:
-    """What the edge needs of the settings; also the body of `GET /limits`."""
-
-    max_body_bytes: int
-    max_batch_items: int
-    max_completion_chars: int
-    max_dqn_actions: int
-    queue_limit: int
-    item_timeout_s: float
-    chunk_items: int
-    expert: str
-    expert_split: str
-    reward: str
-    mc_k: int
-    mc_sigma: float
-    hybrid_k: int
-    hybrid_prior: float
-    max_mc_rollouts: int = MAX_MC_ROLLOUTS
-    max_action_values: int = MAX_ACTION_VALUES
-    max_outcome_objects: int = MAX_OUTCOME_OBJECTS
-    max_objects_per_name: int = MAX_OBJECTS_PER_NAME
-    max_outcome_events: int = MAX_OUTCOME_EVENTS
-    max_magnitude: float = MAX_MAGNITUDE
-
-    @classmethod
-    def of(cls, settings: Any) -> Limits:
-        """The limits of a `service.settings.Settings`."""
-        names = [name for name in cls.__dataclass_fields__ if hasattr(settings, name)]
-        return cls(**{name: getattr(settings, name) for name in names})
-
-    def to_dict(self) -> dict[str, Any]:
-        """The JSON form, keys named as the settings."""
-        return asdict(self)
 
 
 @dataclass(frozen=True, slots=True)
@@ -65,7 +19,6 @@ class Decoded:
     entries: tuple[Any, ...]
     image: bool = False
     path: str = "items"  # where item i sits in the body: `items.i` (`labels.i` for /get_reward)
-
 
 
 def items_of(body: Any, model: type, limits: Limits) -> tuple[bool, list[Any]] | ItemError:

@@ -7,9 +7,10 @@ from fastapi import APIRouter, Response
 from service.http.deps import Runtime, RuntimeDep
 from service.http.metrics import CONTENT_TYPE
 from service.http.schemas import HealthOut, LimitsOut, ReadyOut, WorkerOut
+from service.registry import catalog, experts
+from service.registry.experts import LEARNED
 
 router = APIRouter(tags=["health"])
-NEEDS_DQN = ("dqn", "hybrid")  # default experts that need the learned model loaded
 
 
 @router.get("/healthz", response_model=HealthOut, summary="Alive")
@@ -40,12 +41,12 @@ def readiness(runtime: Runtime) -> ReadyOut:
         for name, state in (worker.info.get("expert") or {}).items():
             expert.setdefault(name, state)
     expert_ok = True
-    if runtime.settings.expert in NEEDS_DQN:
-        state = expert.get("dqn")
+    if experts.get(runtime.settings.expert).learned:  # the default expert needs the learned model loaded
+        state = expert.get(LEARNED)
         expert_ok = state == "ok"
         if not expert_ok:
             reasons.append(
-                f"expert 'dqn' (VAORA_EXPERT={runtime.settings.expert}) not loaded: "
+                f"expert {LEARNED!r} (VAORA_EXPERT={runtime.settings.expert}) not loaded: "
                 f"{state or 'workers still starting'}"
             )
     # A worker past half its item deadline is stuck (stopped, or on a pathological item): the pool still
@@ -111,6 +112,7 @@ async def metrics(runtime: RuntimeDep) -> Response:
 
 @router.get("/limits", response_model=LimitsOut, summary="The server's request limits, named as its settings")
 async def limits(runtime: RuntimeDep) -> LimitsOut:
-    """Body bytes, items per request, completion characters, actions per `/dqn`... and the defaults
-    (`expert`, `expert_split`, `reward`, `mc_k`, `mc_sigma`), for clients that size their batches."""
-    return LimitsOut.model_validate(runtime.limits.to_dict())
+    """Body bytes, items per request, completion characters, actions per `/dqn`... the defaults
+    (`expert`, `expert_split`, `reward`, `mc_k`, `mc_sigma`), for clients that size their batches, and
+    every registered choice (`experts`, `expert_splits`, `presets`, `envs`), so a client need not type them."""
+    return LimitsOut.model_validate({**runtime.limits.to_dict(), **catalog()})

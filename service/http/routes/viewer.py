@@ -1,4 +1,4 @@
-"""`GET /viewer`: the debugging page (plain HTML, one JS module, one stylesheet from `service/viewer/`).
+"""`GET /viewer`: the debugging page (plain HTML, native ES modules, one stylesheet from `service/viewer/`).
 
 The page speaks only the public API (`/tasks`, `/simulate`, `/simulate.gif`, `/reward`, `/dqn`,
 `/readyz`); `/viewer/config.json` adds the few constants it cannot read from that API: the GIF's
@@ -11,18 +11,16 @@ from __future__ import annotations
 
 from functools import cache
 from importlib import resources
-from typing import get_args
 
 from fastapi import APIRouter, Response
 
 from service.errors import ServiceError, item_error
 
 router = APIRouter(tags=["viewer"], include_in_schema=False)
-ASSETS = {  # the whole page; nothing else under service/viewer/ is served
-    "viewer.js": "text/javascript; charset=utf-8",
-    "viewer.css": "text/css; charset=utf-8",
-}
-EXPERTS = ("dqn", "mc", "hybrid")  # the experts `/dqn` answers for (schemas.DqnIn.expert)
+# The whole page; nothing else under service/viewer/ is served. viewer.js is the app; it imports the
+# others (no build step: the browser loads each module as it is).
+MODULES = ("viewer.js", "api.js", "pane.js", "placement.js", "playback.js", "verdicts.js", "draw.js", "util.js")
+ASSETS = {**{name: "text/javascript; charset=utf-8" for name in MODULES}, "viewer.css": "text/css; charset=utf-8"}
 
 
 @cache
@@ -39,29 +37,27 @@ async def page() -> Response:
 @router.get("/viewer/config.json")
 async def config() -> dict[str, object]:
     """Constants of this server the page needs and the public API does not say."""
-    import sim
     from service.http.schemas import RewardItemIn
-    from service.http.schemas.requests import ExpertSplit
+    from service.registry import catalog, experts
     from service.vaora import DEFAULT_CONFIG
-    from service.vaora.presets import DEFAULT_PRESET, REWARD_PRESETS
-    from service.work import EXPERT_ENVS
     from sim import render
     from sim.vtools import GIF_FRAME_EVERY as VTOOLS_FRAME_EVERY
     from sim.vtools.levels import TOOL_NAMES
 
+    registry = catalog()
     return {
-        "envs": list(sim.names()),
+        "envs": registry["envs"],
         "gif": {
             "frame_ms": render.GIF_FRAME_MS,
             "frame_every": {"phyre": render.GIF_FRAME_EVERY, "vtools": VTOOLS_FRAME_EVERY},
         },
         "tools": {"vtools": list(TOOL_NAMES)},
-        "presets": list(REWARD_PRESETS),
-        "default_preset": DEFAULT_PRESET,
+        "presets": registry["presets"],
+        "default_preset": registry["default_preset"],
         "reward_field": "reward" in RewardItemIn.model_fields,  # /reward takes a preset per item
-        "experts": list(EXPERTS),
-        "expert_envs": list(EXPERT_ENVS),
-        "expert_splits": list(get_args(ExpertSplit)),
+        "experts": list(experts.model_names()),  # the ones `/dqn` answers for
+        "expert_envs": list(experts.get(experts.LEARNED).envs or ()),
+        "expert_splits": registry["expert_split_names"],
         "weights": {
             "scene": DEFAULT_CONFIG.w_grounding,
             "collision": DEFAULT_CONFIG.w_collision,

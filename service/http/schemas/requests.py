@@ -10,20 +10,19 @@ from typing import Annotated, Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
+from service.http.limits import (  # noqa: E402  (the bounds of every number below)
+    MAX_ACTION_VALUES,
+    MAX_MAGNITUDE,
+    MAX_OBJECTS_PER_NAME,
+    MAX_OUTCOME_EVENTS,
+    MAX_OUTCOME_OBJECTS,
+)
+from service.registry import experts
+from service.registry.splits import SPLIT_NAMES
 from service.vaora.presets import REWARD_PRESETS
 from sim.outcome import Action, Event, Outcome, Placement, SceneObject, SimulationStatus
 
-# A caller's numbers are image pixels (256 x 256), normalised [0, 1] or Virtual Tools world units
-# (600 x 600): a million is far outside every scene and far inside what float arithmetic squares safely
-# (a distance of 1e200 overflows).
-MAX_MAGNITUDE = 1e6
 MAX_INDEX = 100_000  # object indices, steps and contact indices of a caller's outcome
-MAX_ACTION_VALUES = 8  # an action is [x, y, r] (PHYRE) or [x, y] (Virtual Tools); more is an error
-MAX_OUTCOME_OBJECTS = 256
-# Claims are matched to same-named objects by a min-cost assignment (O(n^2 m)): PHYRE's busiest scene
-# has 9 bodies of one name; 32 leaves room without letting one item cost seconds.
-MAX_OBJECTS_PER_NAME = 32
-MAX_OUTCOME_EVENTS = 64
 MAX_TOP_K = 100_000
 
 Finite = Annotated[float, Field(allow_inf_nan=False, ge=-MAX_MAGNITUDE, le=MAX_MAGNITUDE)]
@@ -32,14 +31,11 @@ Index = Annotated[int, Field(ge=0, le=MAX_INDEX)]
 Name = Annotated[str, Field(min_length=1, max_length=64)]
 TaskId = Annotated[str, Field(min_length=1, max_length=128)]
 Label = Annotated[str, Field(max_length=64)]
-Expert = Literal["dqn", "mc", "hybrid", "sim", "none"]
-# Which shipped learned expert gates the reward: trained on all 25 templates, or on the 20 training
-# templates of one of the paper's three cross-task splits. A side of a paper split (`cross1-train`,
-# `cross1-test`) names that split's expert: the one whose training never saw `cross1-test`.
-ExpertSplit = Literal[
-    "full", "cross1", "cross2", "cross3",
-    "cross1-train", "cross1-test", "cross2-train", "cross2-test", "cross3-train", "cross3-test",
-]
+# The registries' names (`service.registry`): every expert; those with a model (what `/dqn` asks); the
+# learned expert's splits and the sides of a paper split that name them (`service.registry.splits`).
+Expert = Literal[experts.names()]  # type: ignore[valid-type]
+ModelExpert = Literal[experts.model_names()]  # type: ignore[valid-type]
+ExpertSplit = Literal[SPLIT_NAMES]  # type: ignore[valid-type]
 Reward = Literal[REWARD_PRESETS]  # type: ignore[valid-type]  # service.vaora.presets
 ActionValues = Annotated[list[Finite], Field(min_length=1, max_length=MAX_ACTION_VALUES)]
 
@@ -246,7 +242,7 @@ class DqnIn(_In):
     actions: Annotated[list[Annotated[list[Finite], Field(min_length=3, max_length=3)]], Field(min_length=1)]
     action_space: Name | None = None
     top_k: Annotated[int, Field(ge=1, le=MAX_TOP_K)] | None = None
-    expert: Literal["dqn", "mc", "hybrid"] = "dqn"
+    expert: ModelExpert = experts.LEARNED
     expert_split: ExpertSplit | None = None
 
 

@@ -2,9 +2,12 @@
 
 from __future__ import annotations
 
-from typing import Annotated, Any, Literal
+from dataclasses import fields
+from typing import Annotated, Any, Literal, get_type_hints
 
-from pydantic import BaseModel, ConfigDict, WithJsonSchema
+from pydantic import BaseModel, ConfigDict, WithJsonSchema, create_model
+
+from service.http.limits import Limits
 
 REF_TEMPLATE = "#/components/schemas/{model}"
 
@@ -202,28 +205,34 @@ class ReadyOut(BaseModel):
     in_flight: int
 
 
-class LimitsOut(BaseModel):
-    """The server's request limits, named as their settings (`VAORA_<NAME>`), for size-aware clients."""
+class ExpertOut(BaseModel):
+    """A registered expert as a client sees it (`service.registry.experts.ExpertKind.describe`)."""
+
+    help: str
+    model: bool  # p comes from a model of the task (else from the item's own outcome)
+    learned: bool  # it reads the shipped learned expert of `expert_split`
+    envs: list[str] | None  # the envs it covers (null: every one)
+    settings: list[str]  # the settings it is built from
+    rollouts_setting: str | None  # the setting that says its rollouts per action (its cost)
+
+
+class _Choices(BaseModel):
+    """The registered choices `GET /limits` publishes beside the limits (`service.registry.catalog`)."""
 
     model_config = ConfigDict(extra="allow")
 
-    max_body_bytes: int
-    max_batch_items: int
-    max_completion_chars: int
-    max_dqn_actions: int
-    max_mc_rollouts: int
-    max_action_values: int
-    max_outcome_objects: int
-    max_objects_per_name: int
-    max_outcome_events: int
-    max_magnitude: float
-    queue_limit: int
-    item_timeout_s: float
-    chunk_items: int
-    expert: str
-    expert_split: str
-    reward: str
-    mc_k: int
-    mc_sigma: float
-    hybrid_k: int
-    hybrid_prior: float
+    experts: dict[str, ExpertOut] = {}
+    expert_splits: list[str] = []  # the shipped checkpoints
+    expert_split_names: list[str] = []  # every name `expert_split` takes (a split or a side of one)
+    presets: list[str] = []
+    default_preset: str = ""
+    envs: list[str] = []
+
+
+# The limits' fields are `service.http.limits.Limits`'s (named as their settings), typed once there.
+LimitsOut = create_model(
+    "LimitsOut",
+    __base__=_Choices,
+    __doc__="The server's request limits, named as their settings (`VAORA_<NAME>`), and its registered choices.",
+    **{field.name: (hints[field.name], ...) for hints in [get_type_hints(Limits)] for field in fields(Limits)},
+)
