@@ -2,7 +2,7 @@
 
 uvicorn times out idle keep-alive connections but not a request whose headers trickle in (slowloris);
 the ASGI app only sees a request once its headers are complete, so this guard lives in the protocol.
-Bodies are timed in the app (`service.http.app.EdgeMiddleware`).
+Bodies are timed in the app (`service.http.middleware.EdgeMiddleware`).
 """
 
 from __future__ import annotations

@@ -13,7 +13,7 @@ from typing import Any
 from service.errors import ItemError
 from service.vaora.episode import episode_reward
 from service.work.jobs import Done, FeedbackJob
-from service.work.reward import COMPLETION_SPACE, reward_value, score_job
+from service.work.reward import COMPLETION_SPACE, outcome_value, reward_value, score_job
 from sim.narration import feedback
 
 
@@ -51,8 +51,7 @@ def run_feedback(job: FeedbackJob) -> Done | ItemError:
         return Done(value, rollouts=rollouts, cache_hits=hits)
     replay = env.replay(job.task_id, action, space, tool)
     said = feedback(replay)
-    outcome = replay.outcome.to_dict()
-    outcome["status"] = outcome["action_status"]  # as /simulate answers it
+    outcome = outcome_value(replay.outcome)  # as /simulate answers it
     value.update(text=said.text, outcome=outcome, status=outcome["action_status"], frames=[
         {"name": key.name, "step": key.step, "png": base64.b64encode(key.png).decode("ascii")}
         for key in said.frames

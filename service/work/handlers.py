@@ -14,7 +14,7 @@ from service.errors import ItemError, from_sim_error, item_error
 from service.work.feedback import run_feedback
 from service.work.gate import ExpertUnavailableError
 from service.work.jobs import Done, DqnJob, RenderJob, SimulateJob
-from service.work.reward import run_reward
+from service.work.reward import outcome_value, run_reward
 from service.work.state import outcome_of, worker_state
 
 
@@ -40,9 +40,7 @@ def _simulate(job: SimulateJob) -> Done:
 
     env = sim.get(job.env)
     outcome, hit = outcome_of(env, job.task_id, job.action, job.action_space or env.action_spaces[0], job.tool)
-    value = outcome.to_dict()
-    value["status"] = value["action_status"]
-    return Done(value, rollouts=0 if hit else 1, cache_hits=int(hit))
+    return Done(outcome_value(outcome), rollouts=0 if hit else 1, cache_hits=int(hit))
 
 
 def _render(job: RenderJob) -> Done:

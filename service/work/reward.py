@@ -55,6 +55,13 @@ def run_reward(job: RewardJob) -> Done | ItemError:
     return Done(reward_value(job, scored), rollouts=scored.rollouts, cache_hits=scored.cache_hits)
 
 
+def outcome_value(outcome: Any) -> dict[str, Any]:
+    """The `/simulate` answer of an outcome (also `/feedback`'s `outcome`): its JSON, `status` its action's."""
+    value = outcome.to_dict()
+    value["status"] = value["action_status"]
+    return value
+
+
 def reward_value(job: RewardJob, scored: Scored) -> dict[str, Any]:
     """The `/reward` answer of a scored item: the breakdown, the outcome's status, who gave p."""
     value = scored.breakdown.to_dict()
