@@ -39,7 +39,7 @@ def make_engine(name: str | None = None) -> Engine:
 
 
 # The default of `run` (the native core when installed); `PhyreEnvironment(engine=...)` picks another.
-ENGINE = make_engine()
+ENGINE: Engine = make_engine()
 
 
 @dataclass(frozen=True, slots=True)
