@@ -17,6 +17,9 @@ export class Pane {
     this.root.setAttribute("aria-busy", "false");
     this.root.setAttribute("aria-label", `pane ${name.toUpperCase()}`);
     $(this.root, ".pane-name").textContent = name.toUpperCase();
+    this.field(".expert").append(
+      ...app.config.reward_experts.map((name) => el("option", { value: name, textContent: name })),
+    );
     this.canvas = $(this.root, "canvas");
     this.ctx = this.canvas.getContext("2d");
     this.reset();
@@ -200,10 +203,12 @@ export class Pane {
     const config = this.app.config;
     const asks = [];
     if (config.expert_envs.includes(body.env)) {
-      for (const split of config.expert_splits)
-        asks.push([`dqn ${split}`, { expert: "dqn", expert_split: split }]);
-      asks.push(["mc", { expert: "mc" }]);
-      asks.push(["hybrid", { expert: "hybrid" }]);
+      // every expert with a model (the server's registry); the learned one once per split
+      for (const name of config.experts)
+        if (name === config.learned_expert)
+          for (const split of config.expert_splits)
+            asks.push([`${name} ${split}`, { expert: name, expert_split: split }]);
+        else asks.push([name, { expert: name }]);
     }
     const answers = await Promise.all(
       asks.map(([, extra]) =>

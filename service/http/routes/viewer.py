@@ -56,6 +56,8 @@ async def config() -> dict[str, object]:
         "default_preset": registry["default_preset"],
         "reward_field": "reward" in RewardItemIn.model_fields,  # /reward takes a preset per item
         "experts": list(experts.model_names()),  # the ones `/dqn` answers for
+        "learned_expert": experts.LEARNED,  # asked once per split
+        "reward_experts": list(experts.names()),  # what `/reward` takes
         "expert_envs": list(experts.get(experts.LEARNED).envs or ()),
         "expert_splits": registry["expert_split_names"],
         "weights": {
