@@ -35,11 +35,3 @@ def test_checkpoint_round_trip(tmp_path: Path) -> None:
         b = loaded.score(loaded.encode(obs), actions)
     assert a.shape == (1, 50)
     torch.testing.assert_close(a, b, atol=2e-2, rtol=2e-2)  # weights are stored in float16
-
-
-def test_same_seed_same_network() -> None:
-    torch.manual_seed(SEED)
-    first = ExpertNet(ModelConfig(width=8, hidden=32)).state_dict()
-    torch.manual_seed(SEED)
-    second = ExpertNet(ModelConfig(width=8, hidden=32)).state_dict()
-    assert all(torch.equal(first[k], second[k]) for k in first)

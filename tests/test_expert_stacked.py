@@ -113,6 +113,13 @@ def test_training_writes_a_checkpoint_that_scores(tmp_path: Path) -> None:
     e = load_path(out)
     assert e.vocab.task(all_task_ids()[3]) == 4 and e.vocab.task(all_task_ids()[30]) == 0
     assert e.p_success(all_task_ids()[3], action_set()[:7]).shape == (7,)
+    again = tmp_path / "again.pt"
+    train_stacked(StackedConfig(split="full", base=str(base), steps=3, batch=64, warmup=1), again, cache,
+                  progress=False)
+    np.testing.assert_array_equal(  # same data, same seed: the same expert, bit for bit
+        load_path(again).p_success(all_task_ids()[3], action_set()[:50]),
+        e.p_success(all_task_ids()[3], action_set()[:50]),
+    )
 
 
 def test_targeted_draws_are_distinct_and_follow_the_proposal() -> None:
@@ -147,5 +154,15 @@ def test_ece_is_zero_when_calibrated_and_large_when_not() -> None:
     assert json.dumps(ece(p, p)[1])  # bins are plain numbers
 
 
-def test_far_is_beyond_any_scaled_distance() -> None:
-    assert FAR > math.sqrt(2)
+def test_every_ball_over_a_body_has_a_first_hit() -> None:
+    # "No such gap" must lose to every real gap: a ball anywhere over some body (the highest balls
+    # included, gaps near the scene's height) always marks one body as the first it would hit.
+    tasks = all_task_ids()[::125]
+    arrays = SceneArrays.stack([scene_arrays(load_scene(t)) for t in tasks])
+    grid = torch.tensor([[x, y, 0.0] for x in np.linspace(0.02, 0.98, 9) for y in (0.5, 0.9, 1.0)])
+    rel = relations(arrays, grid.expand(len(tasks), -1, -1))
+    candidate, first = rel[..., 9] > 0, rel[..., 8] > 0
+    has_candidate = candidate.any(-1)
+    assert has_candidate.sum() > len(tasks)  # the grid does reach over bodies
+    assert torch.equal(first.any(-1), has_candidate)
+    assert not (first & ~candidate).any()

@@ -8,6 +8,7 @@ import signal
 import threading
 import time
 from collections.abc import Iterator
+from pathlib import Path
 
 import httpx
 import pytest
@@ -98,16 +99,14 @@ def _check_against_reference(server: Server, body: dict, results: list[dict], co
 
 
 def test_readyz_is_honest_about_the_dqn_expert(faulty: Server) -> None:
+    # The repo ships the `full` checkpoint (expert/weights/full.pt), so this server must load it.
     response = httpx.get(faulty.url + "/readyz", timeout=10)
     body = response.json()
-    loaded = body["expert"].get("dqn") == "ok"
-    assert body["checks"]["expert"] is loaded and body["ready"] is loaded
-    assert response.status_code == (200 if loaded else 503)
-    if not loaded:
-        assert any("dqn" in reason for reason in body["reasons"])
-        item = {"task_id": "00000:000", "completion": "<action>[80, 120, 12]</action>"}
-        reward = httpx.post(faulty.url + "/reward", json=item, timeout=30)
-        assert reward.status_code == 503 and reward.json()["error"]["code"] == "expert_unavailable"
+    assert body["expert"].get("dqn") == "ok", body
+    assert body["checks"]["expert"] is True and body["ready"] is True and response.status_code == 200
+    item = {"task_id": "00000:000", "completion": "<action>[80, 120, 12]</action>"}
+    reward = httpx.post(faulty.url + "/reward", json=item, timeout=30).json()
+    assert reward["expert"] == "dqn" and 0.0 <= reward["p_success"] <= 1.0
 
 
 def test_other_env_without_expert_uses_sim(faulty: Server) -> None:
@@ -237,13 +236,19 @@ def test_full_queue_answers_429_with_retry_after(faulty: Server) -> None:
             assert len(response.json()["results"]) == BATCH
 
 
-def test_graceful_shutdown_finishes_accepted_work(faulty: Server) -> None:
-    _wait_all_ready(faulty)
-    thread, box = _post_in_thread(faulty.url, {"items": _items(3)})
-    _busy_pid(faulty)
-    faulty.process.send_signal(signal.SIGTERM)
-    thread.join(60)
-    assert box["response"].status_code == 200
-    assert all("error" not in r for r in box["response"].json()["results"])
-    assert faulty.process.wait(60) in (0, -signal.SIGTERM)  # uvicorn re-raises the signal once drained
-    assert '"stopped"' in faulty.log.read_text()
+def test_graceful_shutdown_finishes_accepted_work(faulty: Server, tmp_path: Path) -> None:
+    # This test stops its server, so it owns one: the module's `faulty` server keeps serving the
+    # other tests whatever order they run in. `faulty` is requested only so that _items has a URL.
+    own = start_server(tmp_path, VAORA_CHUNK_ITEMS="8", VAORA_LOG_LEVEL="INFO")
+    try:
+        _wait_all_ready(own)
+        thread, box = _post_in_thread(own.url, {"items": _items(3)})
+        _busy_pid(own)
+        own.process.send_signal(signal.SIGTERM)
+        thread.join(60)
+        assert box["response"].status_code == 200
+        assert all("error" not in r for r in box["response"].json()["results"])
+        assert own.process.wait(60) in (0, -signal.SIGTERM)  # uvicorn re-raises the signal once drained
+        assert '"stopped"' in own.log.read_text()
+    finally:
+        own.stop(5)

@@ -169,28 +169,26 @@ def test_reward_batch_with_bad_items(http: httpx.Client) -> None:
 def test_dqn_is_honest_about_the_expert(http: httpx.Client, server) -> None:
     body = {"task_id": TASK, "actions": [[0.5, 0.5, 0.5], [0.2, 0.9, 0.1], [0.8, 0.7, 0.3]], "top_k": 2}
     response = http.post("/dqn", json=body)
-    if server.readyz()["expert"].get("dqn") == "ok":
-        data = response.json()
-        assert len(data["p_success"]) == 3 and all(0 <= p <= 1 for p in data["p_success"])
-        assert [t["p_success"] for t in data["top_k"]] == sorted(data["p_success"], reverse=True)[:2]
-        assert http.post("/dqn", json=body).json() == data
-        pixel = {"task_id": TASK, "actions": [[80, 120, 12], [128, 40, 10]], "action_space": "pixel"}
-        p = http.post("/dqn", json=pixel).json()["p_success"]
-        rewards = http.post(
-            "/reward",
-            json={
-                "items": [
-                    {"task_id": TASK, "completion": f"<action>{a}</action>", "expert": "dqn"}
-                    for a in pixel["actions"]
-                ]
-            },
-        ).json()["results"]
-        assert [r["p_success"] for r in rewards] == [
-            q if r["status"] != "INVALID" else 0.0 for q, r in zip(p, rewards, strict=True)
-        ]
-    else:
-        assert response.status_code == 503
-        assert response.json()["error"]["code"] == "expert_unavailable"
+    assert server.readyz()["expert"].get("dqn") == "ok"  # the repo ships the checkpoint: it must load
+    assert response.status_code == 200, response.text
+    data = response.json()
+    assert len(data["p_success"]) == 3 and all(0 <= p <= 1 for p in data["p_success"])
+    assert [t["p_success"] for t in data["top_k"]] == sorted(data["p_success"], reverse=True)[:2]
+    assert http.post("/dqn", json=body).json() == data
+    pixel = {"task_id": TASK, "actions": [[80, 120, 12], [128, 40, 10]], "action_space": "pixel"}
+    p = http.post("/dqn", json=pixel).json()["p_success"]
+    rewards = http.post(
+        "/reward",
+        json={
+            "items": [
+                {"task_id": TASK, "completion": f"<action>{a}</action>", "expert": "dqn"}
+                for a in pixel["actions"]
+            ]
+        },
+    ).json()["results"]
+    assert [r["p_success"] for r in rewards] == [
+        q if r["status"] != "INVALID" else 0.0 for q, r in zip(p, rewards, strict=True)
+    ]
     assert http.post("/dqn", json={**body, "task_id": "nope"}).status_code == 404
     assert http.post("/dqn", json={**body, "actions": [[0.5, 0.5]]}).json()["error"]["field"] == "actions.0"
 

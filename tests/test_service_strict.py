@@ -114,8 +114,8 @@ def test_paper_split_names(http: httpx.Client) -> None:
     assert error["status"] == 422 and "cross1-train" in error["message"] and "cross1-test" in error["message"]
     item = {"task_id": TASK, "completion": ACTION, "expert": "dqn", "expert_split": "cross1-test"}
     response = http.post("/reward", json=item)
-    if response.status_code == 200:  # the shipped cross1 checkpoint is there
-        assert response.json()["expert_split"] == "cross1"
+    assert response.status_code == 200, response.text  # the repo ships the cross1 checkpoint
+    assert response.json()["expert_split"] == "cross1"
 
 
 def test_limits_are_published_as_settings(http: httpx.Client) -> None:
