@@ -8,14 +8,20 @@ import sys
 from pathlib import Path
 
 
+# Rows of the real PHYRE's results (tests/data/phyre_reference.json): one solution and one valid miss.
+REFERENCE = json.loads((Path(__file__).parent / "data" / "phyre_reference.json").read_text())
+SOLVED_ROW = REFERENCE["solutions"][0]
+MISS_ROW = next(r for r in REFERENCE["sample"] if r["status"] == "NOT_SOLVED")
+
+
 def test_simulate_command(tmp_path: Path) -> None:
     lines = [
-        {"env": "phyre", "task_id": "00000:000", "action": [0.5, 0.9, 0.3], "action_space": "normalized"},
+        {"env": "phyre", "task_id": SOLVED_ROW["task_id"], "action": SOLVED_ROW["action"], "action_space": "normalized"},
         "not json",
         {"env": "nope", "task_id": "00000:000", "action": [0.5, 0.5, 0.5]},
         {"env": "phyre", "task_id": "00000:000", "action": [1, 2]},
         {"env": "phyre", "task_id": "77777:000", "action": [0.5, 0.5, 0.5]},
-        {"env": "phyre", "task_id": "00000:000", "action": [128, 30, 10], "action_space": "pixel"},
+        {"env": "phyre", "task_id": MISS_ROW["task_id"], "action": MISS_ROW["action"], "action_space": "normalized"},
         {"env": "phyre", "task_id": "00000:000", "action": [3, 0.5, 0.5]},
     ]
     src = tmp_path / "in.jsonl"
@@ -27,13 +33,14 @@ def test_simulate_command(tmp_path: Path) -> None:
     )
     rows = [json.loads(x) for x in out.read_text().splitlines()]
     assert len(rows) == len(lines)
-    assert rows[0]["status"] in {"SOLVED", "NOT_SOLVED"} and "outcome" in rows[0]
-    assert isinstance(rows[0]["first_contact_index"], int) and rows[0]["task_id"] == "00000:000"
+    assert rows[0]["status"] == "SOLVED" and "outcome" in rows[0]  # as the real PHYRE says
+    assert rows[0]["first_contact_index"] == SOLVED_ROW["first_contact_body"]
+    assert rows[0]["task_id"] == SOLVED_ROW["task_id"]
     assert rows[1]["error"]["field"] == "line"
     assert rows[2]["error"]["field"] == "env" and "phyre" in rows[2]["error"]["message"]
     assert rows[3]["error"]["field"] == "action"
     assert rows[4]["error"]["field"] == "task_id"
-    assert rows[5]["status"] in {"SOLVED", "NOT_SOLVED"}
+    assert rows[5]["status"] == "NOT_SOLVED" and rows[5]["task_id"] == MISS_ROW["task_id"]
     assert rows[6]["status"] == "INVALID" and rows[6]["invalid_reason"] == "out_of_range"
     assert "4 with errors" in proc.stderr
 

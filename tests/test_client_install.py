@@ -59,8 +59,6 @@ def test_fresh_venv_has_no_server_packages_and_client_works(tmp_path: Path) -> N
         text=True,
         timeout=240,
     )
-    if install.returncode != 0 and "No matching distribution" in install.stderr:
-        pytest.skip(f"no package index reachable for httpx: {install.stderr[-300:]}")
     assert install.returncode == 0, install.stderr[-2000:]
     freeze = subprocess.run(
         [str(python), "-m", "pip", "freeze"],

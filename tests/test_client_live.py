@@ -37,11 +37,6 @@ def _free_port() -> int:
 
 @pytest.fixture(scope="module")
 def url(tmp_path_factory: pytest.TempPathFactory) -> Iterator[str]:
-    probe = subprocess.run(
-        [sys.executable, "-m", "service.cli", "serve", "--help"], cwd=ROOT, capture_output=True, text=True
-    )
-    if probe.returncode != 0:
-        pytest.skip("`vaora serve` is not there yet")
     port = _free_port()
     log = tmp_path_factory.mktemp("live") / "serve.log"
     env = {**os.environ, "VAORA_HOST": "127.0.0.1", "VAORA_PORT": str(port), "VAORA_WORKERS": "2"}
@@ -86,7 +81,7 @@ def test_every_endpoint(url: str) -> None:
         splits = client.splits("phyre")
         assert {"cross1-train", "cross1-test"} <= set(splits)
         assert set(client.tasks("phyre", split="cross1-train")).isdisjoint(client.tasks("phyre", split="cross1-test"))
-        assert not client.limits().advertised or client.limits().max_body_bytes > 0
+        assert client.limits().advertised and client.limits().max_body_bytes > 0  # the server publishes them
         r = client.reward("phyre", task, COMPLETION)
         assert 0 <= r.grounding <= 1 and r.reward_version
         results = client.reward_batch(

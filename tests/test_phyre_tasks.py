@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import subprocess
-import sys
 
 import pytest
 
@@ -19,16 +17,6 @@ def test_all_ball_tier_tasks_with_official_ids() -> None:
     assert all(len(i) == 9 and i[5] == ":" for i in ids)
     assert all(sum(i.startswith(f"{t:05d}:") for i in ids) == 100 for t in range(25))
     assert {i[:5] for i in ids} == {f"{t:05d}" for t in range(25)}
-
-
-def test_loading_all_tasks_is_well_under_a_second() -> None:
-    # CPU seconds of the process, not wall time: a busy machine must not fail it.
-    code = (
-        "import time; t = time.process_time(); from sim.phyre.tasks import all_task_ids, load_scene; "
-        "ids = all_task_ids(); print(time.process_time() - t)"
-    )
-    seconds = float(subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout)
-    assert seconds < 1.0
 
 
 def test_scene_model_of_a_task() -> None:

@@ -16,12 +16,12 @@ LARGE = 2000  # items of the large request: seconds of work for two workers
 
 def test_a_small_request_is_served_between_the_chunks_of_a_large_one(server: Server) -> None:
     large = {"items": [{"task_id": TASK, "action": [0.05 + 0.9 * i / LARGE, 0.8, 0.3]} for i in range(LARGE)]}
-    finished: dict[str, float] = {}
+    finished: list[str] = []  # the order the two answers arrived in (list.append is atomic)
     box: dict[str, httpx.Response] = {}
 
     def post_large() -> None:
         box["large"] = httpx.post(server.url + "/simulate", json=large, timeout=300)
-        finished["large"] = time.monotonic()
+        finished.append("large")
 
     thread = threading.Thread(target=post_large)
     thread.start()
@@ -30,11 +30,11 @@ def test_a_small_request_is_served_between_the_chunks_of_a_large_one(server: Ser
         assert time.monotonic() < end and thread.is_alive()
         time.sleep(0.01)
     small = httpx.post(server.url + "/simulate", json={"task_id": TASK, "action": [0.5, 0.5, 0.5]}, timeout=300)
-    finished["small"] = time.monotonic()
+    finished.append("small")
     queued_after_small = server.readyz()["queued"]
     thread.join(300)
     assert small.status_code == 200 and box["large"].status_code == 200
-    assert finished["small"] < finished["large"] and queued_after_small > 0  # not first-in, first-out
+    assert finished == ["small", "large"] and queued_after_small > 0  # not first-in, first-out
     results = box["large"].json()["results"]
     assert len(results) == LARGE and all("error" not in r for r in results)
 

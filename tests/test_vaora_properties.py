@@ -3,7 +3,8 @@
 from __future__ import annotations
 
 import json
-import time
+import sys
+from collections.abc import Callable
 from dataclasses import replace
 from pathlib import Path
 
@@ -98,35 +99,42 @@ ADVERSARIAL = [  # each builds an input of about n copies of a hostile unit
 ]
 
 
-def _cost(text: str) -> float:
-    best = float("inf")
-    for _ in range(5):
-        start = time.perf_counter()
-        _check(score(text, OUTCOME, P))
-        best = min(best, time.perf_counter() - start)
-    return best
+def _calls(run: Callable[[], object]) -> int:
+    """Python and C function calls made by `run()`: a count of work that no busy machine changes."""
+    count = 0
+
+    def profile(frame: object, event: str, arg: object) -> None:
+        nonlocal count
+        if event in ("call", "c_call"):
+            count += 1
+
+    sys.setprofile(profile)
+    try:
+        run()
+    finally:
+        sys.setprofile(None)
+    return count
+
+
+def _cost(text: str) -> int:
+    return _calls(lambda: _check(score(text, OUTCOME, P)))
 
 
 @pytest.mark.parametrize("k", range(len(ADVERSARIAL)))
-def test_time_is_linear_on_adversarial_input(k: int) -> None:
-    # 8x the input: about 8x the time (a quadratic parser would take 64x). The absolute time of a
-    # 1 MB completion is a benchmark's business (benchmarks/reward_speed.py), not a test's.
+def test_work_is_linear_on_adversarial_input(k: int) -> None:
+    # 8x the input: at most about 8x the calls (a quadratic parser would make 64x). Time itself is a
+    # benchmark's business (benchmarks/reward_speed.py times the 1 MB worst cases), not a test's.
     small, large = _cost(ADVERSARIAL[k](20_000)), _cost(ADVERSARIAL[k](160_000))
-    assert large < 32 * small + 0.02  # half way to quadratic on a log scale, and room for a busy machine
+    assert large <= 10 * small + 200
 
 
-def test_time_is_linear_in_section_lines() -> None:
-    def cost(n: int) -> float:
+def test_work_is_linear_in_section_lines() -> None:
+    def cost(n: int) -> int:
         text = "<scene_answer>\n" + "[GREEN BALL] is at [LEFT] [7, 9] with size [2] x\n" * n + "</scene_answer>"
         config = RewardConfig(max_completion_chars=len(text))
-        best = float("inf")
-        for _ in range(3):
-            start = time.perf_counter()
-            score(text, OUTCOME, P, config)
-            best = min(best, time.perf_counter() - start)
-        return best
+        return _calls(lambda: score(text, OUTCOME, P, config))
 
-    assert cost(8000) < 16 * cost(1000)  # 8x the lines: about 8x the time (GC adds some), far from 64x
+    assert cost(8000) <= 10 * cost(1000)  # 8x the lines: about 8x the calls, far from 64x
 
 
 BAD_LINES = {
