@@ -36,8 +36,12 @@ browser:
 	@command -v chromium >/dev/null && command -v chromedriver >/dev/null || \
 		(apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium chromium-driver)
 
+# Tests run in a random order (pytest-randomly), a new seed each run unless SEED=N is given; the seed
+# is printed first, so `make test SEED=N` reruns a failure in the same order.
+SEED ?= $(shell $(PYTHON) -c 'import random; print(random.randrange(10**6))')
 test: install browser
-	$(BIN)/python -m pytest -q -m 'not slow'
+	@echo "test order: --randomly-seed=$(SEED)  (rerun this order: make test SEED=$(SEED))"
+	$(BIN)/python -m pytest -q -m 'not slow' -p randomly --randomly-seed=$(SEED)
 
 # verl's and TRL's own code driving vaora-client against a real server, and the Ray backend on a
 # two-node loopback cluster (a separate venv: ~2 GB).
@@ -55,7 +59,7 @@ test-integrations: $(INTEG_STAMP)
 	$(INTEG)/bin/python -m pytest -q -p no:cacheprovider tests/test_client_integrations.py \
 		tests/test_client_verl.py tests/test_client_verl_multiturn.py tests/test_client_trl.py \
 		tests/test_client_trl_multiturn.py tests/test_client_datasets.py tests/test_client_live.py \
-		tests/test_ray_batch.py tests/test_ray_service.py
+		tests/test_ray_batch.py tests/test_ray_service.py tests/test_ray_service_faults.py
 
 bench: install
 	$(BIN)/python benchmarks/speed_phyre.py

@@ -251,9 +251,13 @@ def test_ray_local_starts_and_stops_its_own_cluster(files: dict[str, Path], ray_
     )
     assert run.returncode == 0, run.stderr[-3000:]
     assert out.read_bytes() == (files["folder"] / "sim-local.jsonl").read_bytes()
-    time.sleep(2)
-    left = [p for p in Path("/proc").iterdir() if p.name.isdigit() and folder.encode() in _cmdline(p)]
-    assert not left, "processes of the local cluster outlived the command"
+    def left() -> list[Path]:
+        return [p for p in Path("/proc").iterdir() if p.name.isdigit() and folder.encode() in _cmdline(p)]
+
+    deadline = time.monotonic() + 30  # Ray's processes exit on their own after the driver: wait for it
+    while left() and time.monotonic() < deadline:
+        time.sleep(0.1)
+    assert not left(), "processes of the local cluster outlived the command"
 
 
 def _cmdline(proc: Path) -> bytes:

@@ -1,8 +1,9 @@
-"""`vaora serve --backend ray` on a real two-node cluster (loopback): the service's own API and fault tests.
+"""`vaora serve --backend ray` on a real two-node cluster (loopback): the service's own API tests.
 
-The tests of tests/test_service_routes.py and tests/test_service_pool.py run here unchanged, against a
-server whose workers are Ray actors (one per node): same answers, same per-item errors, deadlines,
-restarts, /readyz and /metrics. Runs where Ray is installed (`make test-integrations`).
+The tests of tests/test_service_routes.py run here unchanged, against a server whose workers are Ray
+actors (one per node): same answers and per-item errors, /readyz and /metrics. The pool's fault tests
+run the same way in tests/test_ray_service_faults.py. Runs where Ray is installed
+(`make test-integrations`).
 """
 
 from __future__ import annotations
@@ -14,7 +15,6 @@ import pytest
 
 pytest.importorskip("ray", reason="Ray runs in `make test-integrations` (.venv-integrations)")
 
-import test_service_pool  # noqa: E402
 from conftest import Server, start_server  # noqa: E402
 from ray_testing import two_node_cluster  # noqa: E402
 from test_service_routes import *  # noqa: E402,F403  (the API tests, on `server` and `http` below)
@@ -46,28 +46,6 @@ def http(server: Server) -> Iterator[httpx.Client]:
         yield client
 
 
-@pytest.fixture(scope="module")
-def faulty(server: Server, cluster, tmp_path_factory: pytest.TempPathFactory) -> Iterator[Server]:
-    """The fault tests' server (short deadline, small queue, expert dqn) on the same cluster.
-
-    The API tests' server goes first: the cluster has a CPU for each of one server's two actors.
-    """
-    server.stop()
-    srv = _ray_server(
-        cluster,
-        tmp_path_factory.mktemp("ray-pool"),
-        VAORA_ITEM_TIMEOUT_S=str(test_service_pool.ITEM_TIMEOUT_S),
-        VAORA_QUEUE_LIMIT=str(test_service_pool.BATCH),
-        VAORA_MAX_BATCH_ITEMS=str(test_service_pool.BATCH),
-        VAORA_CHUNK_ITEMS="8",
-        VAORA_LOG_LEVEL="INFO",
-        VAORA_EXPERT="dqn",
-    )
-    test_service_pool._URL[:] = [srv.url]
-    yield srv
-    srv.stop()
-
-
 def test_workers_are_actors_on_both_nodes(cluster, server: Server) -> None:
     from ray_testing import worker_processes
 
@@ -77,7 +55,3 @@ def test_workers_are_actors_on_both_nodes(cluster, server: Server) -> None:
     assert len(pids) == 2 and pids <= actors, (pids, actors)
     metrics = httpx.get(server.url + "/metrics", timeout=10).text
     assert "vaora_workers_ready 2.0" in metrics
-
-
-# Last, so that they run after the API tests (their server stops the API tests' one).
-from test_service_pool import *  # noqa: E402,F403  (the pool's fault tests, on `faulty` above)

@@ -41,9 +41,24 @@ def test_the_latest_of_several_attempts_is_fed_back(http: httpx.Client) -> None:
                                       "frames": False}).json()
     assert fb["turn"] == 2 and fb["frames"] == [] and fb["text"].startswith("You placed the [RED BALL] at [80, 120]")
     assert fb["episode"] is None  # a bare action has no reasoning to score: no episode reward
-    both = [{"completion": PAPER}, {"completion": MISS}]
-    fb2 = http.post("/feedback", json={"task_id": TASK, "expert": "sim", "attempts": both, "discount": 0.5}).json()
-    assert fb2["episode"]["turns_scored"] == (1 if fb2["episode"]["ended_at"] == 0 else 2)
+
+
+def test_a_discounted_episode_is_the_formula_over_the_attempts_rewards(http: httpx.Client) -> None:
+    # On the paper's own task its action solves and MISS does not: a miss, then the solution, then a
+    # miss that no longer counts. With the simulator's gate (p = 1 on a solve) the episode pays
+    # discount**1 * 1 * (1 + mean r_P + mean r_C) over the two scored attempts, and mean r_G.
+    task = "00006:166"
+    attempts = [{"completion": MISS}, {"completion": PAPER}, {"completion": MISS}]
+    fb = http.post("/feedback", json={"task_id": task, "expert": "sim", "attempts": attempts,
+                                      "discount": 0.5}).json()
+    turns = [http.post("/reward", json={"task_id": task, "expert": "sim", "completion": a["completion"]}).json()
+             for a in attempts[:2]]
+    assert [t["success"] for t in turns] == [False, True]
+    episode = fb["episode"]
+    assert episode["ended_at"] == 1 and episode["turns_scored"] == 2 and episode["solved"] is True
+    mean = {k: (turns[0][k] + turns[1][k]) / 2 for k in ("placement", "collision", "grounding")}
+    assert episode["gated"] == pytest.approx(0.5 * 1.0 * (1 + mean["placement"] + mean["collision"]))
+    assert episode["grounding"] == pytest.approx(mean["grounding"])
 
 
 def test_bare_action_attempt_and_invalid_action(http: httpx.Client) -> None:

@@ -45,6 +45,19 @@ def test_reasoning_is_averaged_over_the_scored_turns() -> None:
                                                  + (good.collision + empty.collision) / 2))
 
 
+@pytest.mark.parametrize("discount, solved_at, factor", [
+    (0.5, 0, 1.0), (0.5, 1, 0.5), (0.5, 2, 0.25), (0.5, 3, 0.125), (0.9, 2, 0.81), (1.0, 3, 1.0),
+])
+def test_the_discount_is_paid_once_per_extra_attempt(discount: float, solved_at: int, factor: float) -> None:
+    # Hand-worked: a solution at attempt k (0-based) pays discount**k of its gated reward; the same
+    # reasoning in every turn makes the averaged terms those of one turn.
+    miss, hit = score(PAPER, FAILED, 0.3), score(PAPER, OUTCOME, 0.8)
+    episode = episode_reward([miss] * solved_at + [hit, miss], discount=discount)
+    assert episode.ended_at == solved_at and episode.solved and episode.turns_scored == solved_at + 1
+    assert episode.gated == pytest.approx(factor * 0.8 * (1 + hit.placement + hit.collision))
+    assert episode.score == pytest.approx(episode.gated + hit.grounding)
+
+
 def test_no_solution_ends_on_the_last_attempt() -> None:
     turns = [score(PAPER, FAILED, p) for p in (0.2, 0.6)]
     episode = episode_reward(turns)
