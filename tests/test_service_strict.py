@@ -129,3 +129,42 @@ def test_per_item_worker_errors_carry_their_item_path(http: httpx.Client) -> Non
     items = [{"task_id": TASK, "completion": ACTION}, {"task_id": "99999:999", "completion": ACTION}]
     results = http.post("/reward", json={"items": items, "expert": "sim"}).json()["results"]
     assert "error" not in results[0] and results[1]["error"]["field"] == "items.1.task_id"
+
+
+@pytest.mark.parametrize(
+    ("path", "body", "field"),
+    [  # docs/api.md: "`1.5` is not an integer"
+        ("/dqn", {"task_id": TASK, "actions": [[0.5, 0.5, 0.5]], "top_k": 1.5}, "top_k"),
+        ("/feedback", {"task_id": TASK, "attempts": [{"completion": ACTION}], "max_attempts": 1.5},
+         "max_attempts"),
+    ],
+)
+def test_a_fraction_is_not_an_integer(http: httpx.Client, path: str, body: dict, field: str) -> None:
+    response = http.post(path, json=body)
+    error = _error(response)
+    assert response.status_code == 422 and error["field"] == field, error
+
+
+@pytest.mark.parametrize("value", [1_000_000.5, -1_000_000.5, 1e300])
+@pytest.mark.parametrize(
+    ("make", "field"),
+    [  # docs/api.md: "coordinates, sizes and actions within ±1,000,000"
+        (lambda v: ("/simulate", {"task_id": TASK, "action": [v, 0.5, 0.5], "action_space": "pixel"}),
+         "action.0"),
+        (lambda v: ("/dqn", {"task_id": TASK, "actions": [[0.5, v, 0.5]], "action_space": "pixel"}),
+         "actions.0.1"),
+        (lambda v: ("/reward", {"completion": ACTION,
+                                "outcome": {"objects": [{"name": "A", "x": v, "y": 1, "size": 1}]}}),
+         "outcome.objects.0.x"),
+    ],
+)
+def test_numbers_past_a_million_are_refused(http: httpx.Client, make, field: str, value: float) -> None:
+    path, body = make(value)
+    response = http.post(path, json=body)
+    error = _error(response)
+    assert response.status_code == 422 and error["field"] == field and "1000000" in error["message"], error
+
+
+def test_a_million_itself_is_accepted(http: httpx.Client) -> None:
+    body = {"completion": ACTION, "outcome": {"objects": [{"name": "A", "x": 1_000_000, "y": 1, "size": 1}]}}
+    assert http.post("/reward", json=body).status_code == 200
