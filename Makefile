@@ -18,7 +18,7 @@ NODE_STAMP := node_modules/.installed
 INTEG := .venv-integrations
 INTEG_STAMP := $(INTEG)/.installed
 
-.PHONY: install browser serve test test-integrations bench clean docker-smoke
+.PHONY: install browser serve test test-integrations bench clean docker-smoke mutation
 
 $(STAMP): pyproject.toml clients/pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -70,6 +70,13 @@ test-integrations: $(INTEG_STAMP)
 		tests/test_client_verl.py tests/test_client_verl_multiturn.py tests/test_client_trl.py \
 		tests/test_client_trl_multiturn.py tests/test_client_datasets.py tests/test_client_live.py \
 		tests/test_ray_batch.py tests/test_ray_service.py tests/test_ray_service_faults.py
+
+# Mutation testing of the reward's pure code and the claims (mutmut; [tool.mutmut] in pyproject.toml):
+# each mutant is a small change the tests must notice. Long (tens of minutes on 2 cores): not in CI.
+# The score and every survivor's reason are in benchmarks/mutation.md.
+mutation: install
+	$(BIN)/mutmut run || true
+	$(BIN)/python benchmarks/mutation_summary.py
 
 bench: install
 	$(BIN)/python benchmarks/speed_phyre.py

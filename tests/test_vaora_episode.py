@@ -56,6 +56,7 @@ def test_the_discount_is_paid_once_per_extra_attempt(discount: float, solved_at:
     assert episode.ended_at == solved_at and episode.solved and episode.turns_scored == solved_at + 1
     assert episode.gated == pytest.approx(factor * 0.8 * (1 + hit.placement + hit.collision))
     assert episode.score == pytest.approx(episode.gated + hit.grounding)
+    assert episode.discount == discount and isinstance(episode.discount, float)
 
 
 def test_no_solution_ends_on_the_last_attempt() -> None:
@@ -65,7 +66,21 @@ def test_no_solution_ends_on_the_last_attempt() -> None:
     assert episode.gated == pytest.approx(DEFAULT_DISCOUNT * turns[1].gated)
 
 
-@pytest.mark.parametrize("turns, discount", [([], 0.8), (None, 0.0), (None, 1.5), (None, float("nan"))])
-def test_bad_episodes_are_refused(turns: list | None, discount: float) -> None:
-    with pytest.raises(ValueError):
+@pytest.mark.parametrize("turns, discount, message", [
+    ([], 0.8, r"^an episode needs at least one attempt$"),
+    (None, 0.0, r"^discount must be in \(0, 1\], got 0\.0$"),
+    (None, 1.5, r"^discount must be in \(0, 1\], got 1\.5$"),
+    (None, float("nan"), r"^discount must be in \(0, 1\], got nan$"),
+])
+def test_bad_episodes_are_refused(turns: list | None, discount: float, message: str) -> None:
+    with pytest.raises(ValueError, match=message):  # the service shows these messages to callers
         episode_reward(turns if turns is not None else [score(PAPER, OUTCOME, 0.5)], discount=discount)
+
+
+def test_the_episode_as_json_has_every_number() -> None:
+    miss, hit = score(PAPER, FAILED, 0.3), score(PAPER, OUTCOME, 0.8)
+    episode = episode_reward([miss, hit], discount=0.5)
+    assert episode.to_dict() == {
+        "gated": episode.gated, "grounding": episode.grounding, "score": episode.gated + episode.grounding,
+        "ended_at": 1, "solved": True, "turns_scored": 2, "discount": 0.5,
+    }
