@@ -41,7 +41,7 @@ def url(tmp_path_factory: pytest.TempPathFactory) -> Iterator[str]:
     log = tmp_path_factory.mktemp("live") / "serve.log"
     env = {**os.environ, "VAORA_HOST": "127.0.0.1", "VAORA_PORT": str(port), "VAORA_WORKERS": "2"}
     server = subprocess.Popen(
-        [sys.executable, "-m", "service.cli", "serve"],
+        [sys.executable, "-m", "service", "serve"],
         cwd=ROOT,
         env=env,
         stdout=subprocess.DEVNULL,
