@@ -18,7 +18,7 @@ NODE_STAMP := node_modules/.installed
 INTEG := .venv-integrations
 INTEG_STAMP := $(INTEG)/.installed
 
-.PHONY: install browser serve test test-integrations bench clean docker-smoke
+.PHONY: install browser serve test test-integrations bench clean docker-smoke mutation
 
 $(STAMP): pyproject.toml clients/pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -46,8 +46,12 @@ browser:
 	@command -v chromium >/dev/null && command -v chromedriver >/dev/null || \
 		(apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium chromium-driver)
 
+# Tests run in a random order (pytest-randomly), a new seed each run unless SEED=N is given; the seed
+# is printed first, so `make test SEED=N` reruns a failure in the same order.
+SEED ?= $(shell $(PYTHON) -c 'import random; print(random.randrange(10**6))')
 test: install browser
-	$(BIN)/python -m pytest -q -m 'not slow'
+	@echo "test order: --randomly-seed=$(SEED)  (rerun this order: make test SEED=$(SEED))"
+	$(BIN)/python -m pytest -q -m 'not slow' -p randomly --randomly-seed=$(SEED)
 
 # verl's and TRL's own code driving vaora-client against a real server, and the Ray backend on a
 # two-node loopback cluster (a separate venv: ~2 GB).
@@ -65,7 +69,14 @@ test-integrations: $(INTEG_STAMP)
 	$(INTEG)/bin/python -m pytest -q -p no:cacheprovider tests/test_client_integrations.py \
 		tests/test_client_verl.py tests/test_client_verl_multiturn.py tests/test_client_trl.py \
 		tests/test_client_trl_multiturn.py tests/test_client_datasets.py tests/test_client_live.py \
-		tests/test_ray_batch.py tests/test_ray_service.py
+		tests/test_ray_batch.py tests/test_ray_service.py tests/test_ray_service_faults.py
+
+# Mutation testing of the reward's pure code and the claims (mutmut; [tool.mutmut] in pyproject.toml):
+# each mutant is a small change the tests must notice. Long (tens of minutes on 2 cores): not in CI.
+# The score and every survivor's reason are in benchmarks/mutation.md.
+mutation: install
+	$(BIN)/mutmut run || true
+	$(BIN)/python benchmarks/mutation_summary.py
 
 bench: install
 	$(BIN)/python benchmarks/speed_phyre.py
