@@ -70,6 +70,8 @@ test-integrations: $(INTEG_STAMP)
 		tests/test_client_verl.py tests/test_client_verl_multiturn.py tests/test_client_trl.py \
 		tests/test_client_trl_multiturn.py tests/test_client_datasets.py tests/test_client_live.py \
 		tests/test_ray_batch.py tests/test_ray_service.py tests/test_ray_service_faults.py
+	# The long search over the reward grammar (docs/reward.md): minutes, so here rather than in `make test`.
+	$(INTEG)/bin/python -m pytest -q -p no:cacheprovider -m slow tests/test_vaora_honest.py
 
 # Mutation testing of the reward's pure code and the claims (mutmut; [tool.mutmut] in pyproject.toml):
 # each mutant is a small change the tests must notice. Long (tens of minutes on 2 cores): not in CI.
