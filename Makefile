@@ -66,7 +66,8 @@ $(INTEG_STAMP): pyproject.toml clients/pyproject.toml
 	touch $(INTEG_STAMP)
 
 test-integrations: $(INTEG_STAMP)
-	$(INTEG)/bin/python -m pytest -q -p no:cacheprovider tests/test_client_integrations.py \
+	# In file order (-p no:randomly): these drive trainers and clusters; `make test` is the randomised suite.
+	$(INTEG)/bin/python -m pytest -q -p no:cacheprovider -p no:randomly tests/test_client_integrations.py \
 		tests/test_client_verl.py tests/test_client_verl_multiturn.py tests/test_client_trl.py \
 		tests/test_client_trl_multiturn.py tests/test_client_datasets.py tests/test_client_live.py \
 		tests/test_ray_batch.py tests/test_ray_service.py tests/test_ray_service_faults.py
