@@ -8,8 +8,10 @@ import sys
 from pathlib import Path
 
 
-# Rows of the real PHYRE's results (tests/data/phyre_reference.json): one solution and one valid miss.
-REFERENCE = json.loads((Path(__file__).parent / "data" / "phyre_reference.json").read_text())
+from reference import phyre_reference
+
+# Rows of the real PHYRE's results (the development set): one solution and one valid miss.
+REFERENCE = phyre_reference()
 SOLVED_ROW = REFERENCE["solutions"][0]
 MISS_ROW = next(r for r in REFERENCE["sample"] if r["status"] == "NOT_SOLVED")
 
