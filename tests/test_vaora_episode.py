@@ -45,6 +45,20 @@ def test_reasoning_is_averaged_over_the_scored_turns() -> None:
                                                  + (good.collision + empty.collision) / 2))
 
 
+@pytest.mark.parametrize("discount, solved_at, factor", [
+    (0.5, 0, 1.0), (0.5, 1, 0.5), (0.5, 2, 0.25), (0.5, 3, 0.125), (0.9, 2, 0.81), (1.0, 3, 1.0),
+])
+def test_the_discount_is_paid_once_per_extra_attempt(discount: float, solved_at: int, factor: float) -> None:
+    # Hand-worked: a solution at attempt k (0-based) pays discount**k of its gated reward; the same
+    # reasoning in every turn makes the averaged terms those of one turn.
+    miss, hit = score(PAPER, FAILED, 0.3), score(PAPER, OUTCOME, 0.8)
+    episode = episode_reward([miss] * solved_at + [hit, miss], discount=discount)
+    assert episode.ended_at == solved_at and episode.solved and episode.turns_scored == solved_at + 1
+    assert episode.gated == pytest.approx(factor * 0.8 * (1 + hit.placement + hit.collision))
+    assert episode.score == pytest.approx(episode.gated + hit.grounding)
+    assert episode.discount == discount and isinstance(episode.discount, float)
+
+
 def test_no_solution_ends_on_the_last_attempt() -> None:
     turns = [score(PAPER, FAILED, p) for p in (0.2, 0.6)]
     episode = episode_reward(turns)
@@ -52,7 +66,21 @@ def test_no_solution_ends_on_the_last_attempt() -> None:
     assert episode.gated == pytest.approx(DEFAULT_DISCOUNT * turns[1].gated)
 
 
-@pytest.mark.parametrize("turns, discount", [([], 0.8), (None, 0.0), (None, 1.5), (None, float("nan"))])
-def test_bad_episodes_are_refused(turns: list | None, discount: float) -> None:
-    with pytest.raises(ValueError):
+@pytest.mark.parametrize("turns, discount, message", [
+    ([], 0.8, r"^an episode needs at least one attempt$"),
+    (None, 0.0, r"^discount must be in \(0, 1\], got 0\.0$"),
+    (None, 1.5, r"^discount must be in \(0, 1\], got 1\.5$"),
+    (None, float("nan"), r"^discount must be in \(0, 1\], got nan$"),
+])
+def test_bad_episodes_are_refused(turns: list | None, discount: float, message: str) -> None:
+    with pytest.raises(ValueError, match=message):  # the service shows these messages to callers
         episode_reward(turns if turns is not None else [score(PAPER, OUTCOME, 0.5)], discount=discount)
+
+
+def test_the_episode_as_json_has_every_number() -> None:
+    miss, hit = score(PAPER, FAILED, 0.3), score(PAPER, OUTCOME, 0.8)
+    episode = episode_reward([miss, hit], discount=0.5)
+    assert episode.to_dict() == {
+        "gated": episode.gated, "grounding": episode.grounding, "score": episode.gated + episode.grounding,
+        "ended_at": 1, "solved": True, "turns_scored": 2, "discount": 0.5,
+    }
