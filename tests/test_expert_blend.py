@@ -27,13 +27,16 @@ def blended(tmp_path_factory) -> dict[float, np.ndarray]:
     for w in (0.0, 0.5, 1.0):
         path = folder / f"w{w}.pt"
         stacked.with_blend(WEIGHTS_DIR / "full.pt", path, w)
-        out[w] = load_path(path, "full").p_success(TASK, ACTIONS)
+        e = load_path(path, "full")
+        e.memory = None  # the blend is of the networks; a memory refines p after it (test_expert_memory.py)
+        out[w] = e.p_success(TASK, ACTIONS)
     return out
 
 
 def test_weight_one_is_the_stacked_model(blended) -> None:
     original = load_path(WEIGHTS_DIR / "full.pt", "full")
     original.blend = 1.0  # whatever the shipped weight is
+    original.memory = None
     assert np.array_equal(blended[1.0], original.p_success(TASK, ACTIONS))
 
 
