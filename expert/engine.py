@@ -63,9 +63,9 @@ def require_engine(requested: str | None = None) -> dict[str, str]:
     want = requested or DEFAULT_ENGINE
     identity = engine_identity()
     if identity["engine"] != want:
-        hint = ("the native core is not installed (pip install ./native) or VAORA_PHYRE_ENGINE picks another; "
+        hint = ("the native core is not installed (pip install ./native); "
                 "pass --engine pybox2d to build on the fallback on purpose") if want == "native" else \
-            f"set VAORA_PHYRE_ENGINE={want}"
+            "the native core is installed, and the cache is built on the engine `sim.phyre.rollout` runs"
         raise EngineMismatch(f"the simulator runs engine {identity['engine']!r}, not {want!r}: {hint}")
     return identity
 

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import json
-import os
 import subprocess
 import sys
 from pathlib import Path
@@ -52,11 +51,12 @@ def test_loading_refuses_a_shard_of_another_engine(tmp_path: Path) -> None:
 
 
 def _build_with(env_engine: str, requested: str | None, cache_dir: Path) -> subprocess.CompletedProcess:
-    code = (f"from pathlib import Path; from expert import cache; "
+    # A machine without the native core runs the pybox2d fallback as `sim.phyre.rollout.ENGINE`.
+    code = (f"import sim.phyre.rollout as r; r.ENGINE = r.make_engine({env_engine!r}); "
+            f"from pathlib import Path; from expert import cache; "
             f"cache.build(Path({str(cache_dir)!r}), jobs=1, max_shards=1, progress=False, engine={requested!r}, "
             f"actions_per_task=4, tasks_per_shard=2, actions_per_block=4)")
-    env = {**os.environ, "VAORA_PHYRE_ENGINE": env_engine}
-    return subprocess.run([sys.executable, "-c", code], cwd=ROOT, env=env, capture_output=True, text=True, timeout=300)
+    return subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, timeout=300)
 
 
 def test_the_pybox2d_fallback_builds_only_when_named(tmp_path: Path) -> None:
