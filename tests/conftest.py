@@ -118,3 +118,21 @@ def http(server: Server) -> Iterator[httpx.Client]:
     """An httpx client on the shared server."""
     with httpx.Client(base_url=server.url, timeout=60) as client:
         yield client
+
+
+@pytest.hookimpl(wrapper=True, tryfirst=True)
+def pytest_collection_modifyitems(items: list[pytest.Item]):
+    """Keep each document's snippets in file order under the random test order (pytest-randomly).
+
+    A document's snippets are one story (a later block uses what an earlier one made, and sybil's
+    `skip: next` markers are read in sequence), so tests/test_docs.py's items go back into the places
+    the shuffle gave that module, in their collected order; everything else stays shuffled. This
+    wrapper is registered after pytest-randomly's, so it wraps it and runs after the shuffle.
+    """
+    collected = {id(item): k for k, item in enumerate(items)}
+    result = yield
+    places = [k for k, item in enumerate(items) if item.path.name == "test_docs.py"]
+    in_order = sorted((items[k] for k in places), key=lambda item: collected[id(item)])
+    for k, item in zip(places, in_order, strict=True):
+        items[k] = item
+    return result
