@@ -23,6 +23,7 @@ from service.metrics import Metrics
 from service.middleware import DOCS_ASSETS, EdgeMiddleware, error_response
 from service.openapi import HAND_READ_MODELS, component_schemas
 from service.pool import PoolConfig, WorkerPool
+from service.protocols import mount as mount_protocols
 from service.routes import ROUTERS
 from service.routes.common import FastJSONResponse
 from service.settings import Settings, get_settings
@@ -120,7 +121,8 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         except Exception as exc:  # /readyz reports it; the server still answers
             runtime.load_error = f"loading envs failed: {type(exc).__name__}: {exc}"
             log.error(runtime.load_error)
-        yield
+        async with protocols():
+            yield
         log.info("shutting down: finishing accepted work")
         await asyncio.to_thread(pool.close, settings.graceful_timeout_s)
         decoder.close()
@@ -133,6 +135,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     )
     for router in ROUTERS:
         app.include_router(router)
+    protocols = mount_protocols(app, settings)  # OpenEnv at the root, MCP at /mcp
     _install_error_handlers(app)
     app.add_middleware(EdgeMiddleware, settings=settings, metrics=metrics)
 

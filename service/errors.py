@@ -31,10 +31,18 @@ STATUS_OF_CODE: dict[str, int] = {
     "worker_crashed": 503,
     "item_timeout": 504,
     "shutting_down": 503,
+    # Stored episodes of the stateful protocols (service.sessions):
+    "capacity_reached": 503,  # VAORA_MAX_SESSIONS episodes are open
+    "unknown_episode": 404,  # never started, closed, or idle past VAORA_SESSION_IDLE_S
+    "episode_exists": 409,  # a reset named the id of an open episode
+    "episode_busy": 409,  # a step of the episode is still running
+    "episode_done": 409,  # a step after the episode ended (solved or out of attempts)
+    "no_episode": 409,  # a step or state before any reset on this connection
     "internal": 500,
 }
 # A worker fault is not the caller's: 503/504 tell a client to retry later.
-RETRYABLE_CODES = frozenset({"queue_full", "not_ready", "worker_crashed", "item_timeout", "shutting_down"})
+RETRYABLE_CODES = frozenset({"queue_full", "not_ready", "worker_crashed", "item_timeout", "shutting_down",
+                             "capacity_reached"})
 MESSAGE_CHARS = 300  # messages echo caller input; cut it so a 50 MB string is not sent back
 
 

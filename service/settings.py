@@ -97,6 +97,8 @@ class Settings(BaseSettings):
             cluster, one per CPU of the cluster unless `workers` is set; needs vaora-service[ray]).
         ray_address: the cluster of the "ray" backend: "local", "auto", "host:port", or "" for
             Ray's default (see docs/scale.md).
+        max_sessions: episodes the stateful protocols (OpenEnv `/ws` and HTTP, MCP `attempt`) keep open.
+        session_idle_s: an episode with no call for this long is dropped (docs/openenv.md).
     """
 
     model_config = SettingsConfigDict(env_prefix="VAORA_", extra="ignore")
@@ -131,6 +133,10 @@ class Settings(BaseSettings):
     log_json: bool = True
     backend: Literal["process", "ray"] = "process"
     ray_address: str = ""
+    # An episode is a few attempts of text (~KB each): 1,024 of them are a few MB, and cover a GRPO step
+    # of 128 prompts x 8 rollouts played at once.
+    max_sessions: int = Field(1024, ge=1, le=1_000_000)
+    session_idle_s: float = Field(600.0, gt=0, le=86_400)
 
     @model_validator(mode="after")
     def _consistent(self) -> Settings:
