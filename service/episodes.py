@@ -121,8 +121,8 @@ async def start(runtime: Runtime, store: SessionStore, params: Any) -> Episode:
     probe = decode("feedback", _feedback_body(spec, [{"completion": ""}]), runtime.limits)
     error = probe if isinstance(probe, ItemError) else next(
         (e for e in probe.entries if isinstance(e, ItemError)), None)
-    if error is not None:
-        _raise(error)
+    if error is not None:  # named as the reset's field: `attempts.0.expert` is `expert`
+        _raise(ItemError(error.code, error.field.removeprefix("attempts.0."), error.message))
     episode_id = store.new_id(item.episode_id)
     prompt = sim_call(env.prompt, task_id, item.tool)
     (png,) = await run_jobs(runtime, [RenderJob(item.env, task_id, "png")])
