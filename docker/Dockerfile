@@ -16,7 +16,7 @@ COPY native /src/native
 RUN if [ -f /tmp/wheels/ca.crt ]; then /opt/build/bin/pip config --global set global.cert /tmp/wheels/ca.crt; fi \
     && /opt/build/bin/pip wheel --no-deps -w /native-wheels /src/native
 
-FROM ${BASE}
+FROM ${BASE} AS service
 
 ENV PYTHONDONTWRITEBYTECODE=1 \
     PYTHONUNBUFFERED=1 \
@@ -56,3 +56,16 @@ HEALTHCHECK --interval=10s --timeout=5s --start-period=120s --retries=3 \
     CMD python -c "import os, urllib.request; urllib.request.urlopen(f'http://127.0.0.1:{os.environ[\"VAORA_PORT\"]}/readyz', timeout=4)"
 STOPSIGNAL SIGTERM
 CMD ["vaora", "serve"]
+
+# OpenEnv packaging (docs/openenv.md): the same server, which answers OpenEnv's routes (/ws, /reset,
+# /step, /state, /health, /schema, /metadata) at its root, with the manifest beside the app and the
+# health check on OpenEnv's /health.  docker build -f docker/Dockerfile --target openenv -t vaora-openenv .
+FROM service AS openenv
+COPY openenv.yaml ./
+LABEL org.opencontainers.image.title="vaora (OpenEnv)" \
+      org.opencontainers.image.description="PHYRE and Virtual Tools puzzles for VLMs: OpenEnv /ws, MCP /mcp"
+HEALTHCHECK --interval=10s --timeout=5s --start-period=120s --retries=3 \
+    CMD python -c "import os, urllib.request; urllib.request.urlopen(f'http://127.0.0.1:{os.environ[\"VAORA_PORT\"]}/health', timeout=4)"
+
+# The default target (no --target) stays the plain service.
+FROM service

@@ -91,4 +91,4 @@ def test_openenv_runtime_validator_passes_but_for_its_mcp_shim(server: Server) -
     failed = {c["id"] for c in report["criteria"] if not c["passed"]}
     # /mcp is MCP's streamable-HTTP transport (docs/mcp.md), which answers a bare `{}` with a JSON-RPC
     # error (400), where the validator expects openenv-core's own JSON-RPC shim to answer 200.
-    assert failed <= {"mcp_endpoint"}, report
+    assert failed == {"mcp_endpoint"}, report
