@@ -17,8 +17,10 @@ NODE_STAMP := node_modules/.installed
 
 INTEG := .venv-integrations
 INTEG_STAMP := $(INTEG)/.installed
+PROTO := .venv-protocols
+PROTO_STAMP := $(PROTO)/.installed
 
-.PHONY: install browser serve test test-integrations bench clean docker-smoke
+.PHONY: install browser serve test test-integrations test-protocols bench clean docker-smoke
 
 $(STAMP): pyproject.toml clients/pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -66,6 +68,20 @@ test-integrations: $(INTEG_STAMP)
 		tests/test_client_verl.py tests/test_client_verl_multiturn.py tests/test_client_trl.py \
 		tests/test_client_trl_multiturn.py tests/test_client_datasets.py tests/test_client_live.py \
 		tests/test_ray_batch.py tests/test_ray_service.py
+	$(MAKE) test-protocols
+
+# The environment protocols' own clients (openenv-core's GenericEnvClient, HTTP models and validator;
+# verifiers 0.4 scoring vaora_client.verifiers) against the server, which runs from .venv: a venv of their
+# own, since verifiers 0.4.0 pins mcp==2.0.0 where the server pins mcp==2.3.0 (~1 GB).
+$(PROTO_STAMP): clients/pyproject.toml
+	test -x $(PROTO)/bin/python || $(PYTHON) -m venv $(PROTO)
+	$(PROTO)/bin/pip install -q --upgrade pip
+	$(PROTO)/bin/pip install -q openenv-core==0.3.0 -e './clients[verifiers]' pytest pytest-timeout
+	touch $(PROTO_STAMP)
+
+test-protocols: install $(PROTO_STAMP)
+	VAORA_TEST_SERVER_PYTHON=$(abspath $(BIN)/python) $(PROTO)/bin/python -m pytest -q -p no:cacheprovider \
+		tests/test_openenv_client.py tests/test_client_verifiers.py
 
 bench: install
 	$(BIN)/python benchmarks/speed_phyre.py
@@ -79,4 +95,4 @@ docker-smoke:
 	TORCH_WHEEL="$(TORCH_WHEEL)" PIP_CA="$(PIP_CA)" docker/smoke.sh $(BASE)
 
 clean:
-	rm -rf $(VENV) $(INTEG) node_modules native/.box2d
+	rm -rf $(VENV) $(INTEG) $(PROTO) node_modules native/.box2d

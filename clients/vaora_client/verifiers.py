@@ -23,9 +23,9 @@ from collections.abc import Iterator
 from typing import Any
 
 import verifiers.v1 as vf
-from pydantic import Field
 from verifiers.v1.configs.task import RewardFunctionConfig
 
+from ._episode import MAX_ATTEMPTS
 from .client import AsyncClient, Client
 
 GDPO_REWARDS = ("gated", "grounding")  # the two GDPO components (docs/reward.md); their sum is `score`
@@ -56,9 +56,9 @@ class VaoraConfig(vf.TasksetConfig):
     expert: str | None = None
     """Who gives p (`dqn`, `mc`, `hybrid`, `sim`, `none`); None: the service's default."""
     multi_turn: bool = False
-    max_attempts: int = Field(3, ge=1, le=16)
+    max_attempts: int = 3
     """K of a multi-turn episode (the first attempt included)."""
-    discount: float | None = Field(None, gt=0, le=1)
+    discount: float | None = None
     """The episode reward's factor per extra attempt; None: the service's (0.8)."""
 
 
@@ -168,6 +168,10 @@ def load_environment(
         multi_turn: play up to `max_attempts` replies with `/feedback` between them (run with `VaoraEnv`).
         discount: the episode reward's factor per extra attempt (None: the service's).
     """
+    if not 1 <= max_attempts <= MAX_ATTEMPTS:
+        raise ValueError(f"max_attempts must be in 1..{MAX_ATTEMPTS}, got {max_attempts!r}")
+    if discount is not None and not 0 < discount <= 1:
+        raise ValueError(f"discount must be in (0, 1], got {discount!r}")
     config = VaoraConfig(env=env, split=split, base_url=base_url, reward=reward, expert=expert,
                          multi_turn=multi_turn, max_attempts=max_attempts, discount=discount)
     return VaoraTaskset(config)
