@@ -92,3 +92,11 @@ def test_a_service_outage_fails_the_rollout_instead_of_scoring_zero(server: Serv
     with pytest.raises(vf.TaskError):
         asyncio.run(down.score(trace))
     assert trace.rewards.get("vaora_gated") is None  # seeded as unscored, never a 0
+
+
+@pytest.mark.parametrize(("kwargs", "needle"), [({"max_attempts": 0}, "max_attempts"),
+                                                ({"max_attempts": 17}, "max_attempts"),
+                                                ({"discount": 0.0}, "discount")])
+def test_impossible_episode_settings_are_refused(kwargs: dict, needle: str) -> None:
+    with pytest.raises(ValueError, match=needle):
+        load_environment(**kwargs)

@@ -236,3 +236,18 @@ def test_an_episode_survives_its_worker_dying(small: Server) -> None:
         sock.ws.send(json.dumps({"type": "close"}))
     finally:
         sock.close()
+
+
+def test_the_manifest_names_the_app_factory_and_port() -> None:
+    import importlib
+    from pathlib import Path
+
+    import yaml
+
+    from service.settings import Settings
+
+    manifest = yaml.safe_load((Path(__file__).resolve().parents[1] / "openenv.yaml").read_text())
+    assert manifest["spec_version"] == 1 and manifest["name"] == "vaora" and manifest["runtime"] == "fastapi"
+    module, _, attr = manifest["app"].partition(":")
+    assert callable(getattr(importlib.import_module(module), attr))
+    assert manifest["port"] == Settings.model_fields["port"].default

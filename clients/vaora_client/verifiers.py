@@ -13,7 +13,8 @@ or `max_attempts` are used; the episode is scored by `/feedback`'s episode rewar
 
 Outages: every call goes through vaora-client's outage policy (429/5xx and dropped connections retried
 for `$VAORA_RETRY_TOTAL_S`, 600 s by default, read when each client is made), then raises
-(`ServiceUnavailableError`, `ConnectError`...): verifiers records the rollout as errored, never as 0. Needs `pip install 'vaora-client[verifiers]'`; nothing here imports the server.
+(`ServiceUnavailableError`, `ConnectError`...): verifiers records the rollout as errored, never as 0.
+Needs `pip install 'vaora-client[verifiers]'`; nothing here imports the server.
 """
 
 from __future__ import annotations

@@ -20,7 +20,9 @@ from service import logging as service_logging
 from service.deps import RuntimeDep, read_body
 from service.errors import RETRYABLE_CODES, ItemError, ServiceError, item_error
 from service.middleware import _bearer_ok, _host_name
+from service.routes.common import ERROR_RESPONSES
 from service.routes.health import readiness
+from service.schemas import ErrorEnvelope
 from service.schemas.feedback import AttemptIn
 from service.schemas.requests import _In
 from service.sessions import Episode, SessionError, SessionStore
@@ -40,6 +42,15 @@ METADATA = {
                    "completion or an action, read what the attempt did and the VAORA episode reward.",
     "author": "vaora-service", "documentation_url": None, "readme_content": None,
 }
+
+RESPONSES = {**ERROR_RESPONSES, 409: {"model": ErrorEnvelope, "description": "The episode ended, or a step of it runs"}}
+
+
+def _body(example: dict[str, Any], description: str) -> dict[str, Any]:
+    """`openapi_extra` for a body read by hand (validated by `service.strict`, so unknown fields are
+    named with the closest known one)."""
+    return {"requestBody": {"required": False, "description": description, "content": {"application/json": {
+        "schema": {"type": "object"}, "example": example}}}}
 
 
 class StepIn(_In):
@@ -210,7 +221,9 @@ def _http(exc: SessionError) -> ServiceError:
     return ServiceError(exc.error)
 
 
-@router.post("/reset", summary="OpenEnv: start an episode (named task, or a random one of a split)")
+@router.post("/reset", summary="OpenEnv: start an episode (named task, or a random one of a split)",
+             responses=RESPONSES, openapi_extra=_body({"task_id": "00006:166", "expert": "sim", "max_attempts": 3},
+                                                      "service.episodes.EpisodeIn (docs/openenv.md)"))
 async def reset(request: Request, runtime: RuntimeDep) -> dict[str, Any]:
     """`{env?, task_id? | split?, seed?, max_attempts?, expert?, reward?, ...}` -> `{observation, reward,
     done}`; the observation's `episode_id` names the episode for `/step` and `/state`."""
@@ -221,7 +234,9 @@ async def reset(request: Request, runtime: RuntimeDep) -> dict[str, Any]:
     return observation(episode)
 
 
-@router.post("/step", summary="OpenEnv: one attempt of the episode `episode_id`")
+@router.post("/step", summary="OpenEnv: one attempt of the episode `episode_id`", responses=RESPONSES,
+             openapi_extra=_body({"episode_id": "<from /reset>", "action": {"completion": "<action>[51, 39, 23]</action>"}},
+                                 "StepIn: openenv-core's StepRequest plus episode_id"))
 async def step(request: Request, runtime: RuntimeDep) -> dict[str, Any]:
     """`{action: {completion} | {action, action_space?, tool?}, episode_id, timeout_s?}` -> `{observation,
     reward, done}`."""
@@ -238,7 +253,7 @@ async def step(request: Request, runtime: RuntimeDep) -> dict[str, Any]:
     return observation(episode)
 
 
-@router.get("/state", summary="OpenEnv: the episode `episode_id` so far")
+@router.get("/state", summary="OpenEnv: the episode `episode_id` so far", responses=RESPONSES)
 async def get_state(request: Request, episode_id: str | None = Query(None, max_length=255)) -> dict[str, Any]:
     """The task, settings, attempts, rewards and `done` of the episode."""
     if episode_id is None:
@@ -249,7 +264,8 @@ async def get_state(request: Request, episode_id: str | None = Query(None, max_l
         raise _http(exc) from None
 
 
-@router.get("/health", summary="OpenEnv: healthy (ready), degraded, or unhealthy (503)")
+@router.get("/health", summary="OpenEnv: healthy (ready), degraded, or unhealthy (503)",
+            responses={503: {"description": "Not ready: `{\"status\": \"unhealthy\"}`"}})
 async def health(runtime: RuntimeDep, response: Response) -> dict[str, str]:
     """`/readyz` in OpenEnv's words."""
     ready = readiness(runtime)
