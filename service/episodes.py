@@ -150,9 +150,9 @@ async def attempt(
     episode = store.begin(episode_id)
     try:
         if episode.done:
+            how = "solved" if episode.solved else "unsolved"
             _raise(item_error("episode_done", "episode_id", f"episode_id: {episode_id[:64]!r} ended after "
-                              f"{len(episode.attempts)} attempts ({'solved' if episode.solved else 'unsolved'}); "
-                              f"reset for a new one"))
+                              f"{len(episode.attempts)} attempts ({how}); reset for a new one"))
         decoded = decode("feedback", _feedback_body(episode.spec, [*episode.attempts, turn]), runtime.limits)
         if isinstance(decoded, ItemError):
             _raise(decoded)

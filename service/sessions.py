@@ -94,7 +94,9 @@ class SessionStore:
     `finish` stores the new episode and frees it, `abort` frees it unchanged.
     """
 
-    def __init__(self, max_sessions: int, idle_timeout_s: float, clock: Callable[[], float] = time.monotonic) -> None:
+    def __init__(
+        self, max_sessions: int, idle_timeout_s: float, clock: Callable[[], float] = time.monotonic
+    ) -> None:
         if max_sessions < 1 or not idle_timeout_s > 0:
             raise ValueError("max_sessions must be >= 1 and idle_timeout_s > 0")
         self.max_sessions = max_sessions

@@ -107,7 +107,8 @@ def rubric_weights(reward: str | None) -> dict[str, float]:
 def _prompt(text: str, png: bytes) -> list[vf.UserMessage]:
     before, _, after = text.partition(IMAGE_MARK)
     url = "data:image/png;base64," + base64.b64encode(png).decode("ascii")
-    parts: list[Any] = [vf.TextContentPart(text=before), vf.ImageUrlContentPart(image_url=vf.ImageUrlSource(url=url))]
+    image = vf.ImageUrlContentPart(image_url=vf.ImageUrlSource(url=url))
+    parts: list[Any] = [vf.TextContentPart(text=before), image]
     if after:
         parts.append(vf.TextContentPart(text=after))
     return [vf.UserMessage(content=parts)]
@@ -120,7 +121,8 @@ class VaoraTaskset(vf.Taskset[VaoraTask, VaoraConfig]):
         """Yield one task per id, asking the service for its prompt and image when it is reached."""
         config = self.config
         weights = rubric_weights(config.reward)
-        task_config = vf.TaskConfig(rewards={name: RewardFunctionConfig(weight=w) for name, w in weights.items()})
+        task_config = vf.TaskConfig(rewards={name: RewardFunctionConfig(weight=w)
+                                             for name, w in weights.items()})
         with Client(config.base_url) as client:
             for task_id in client.tasks(config.env, split=config.split):
                 prompt = client.prompt(config.env, task_id).text

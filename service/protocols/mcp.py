@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import base64
 import json
+import logging
 from typing import Annotated, Any, Literal
 
 from mcp.server.mcpserver import MCPServer
@@ -47,10 +48,22 @@ def _args(**given: Any) -> dict[str, Any]:
     return {key: value for key, value in given.items() if value is not None}
 
 
+def _quiet_server() -> MCPServer:
+    """The MCPServer, without the root-logger handler its constructor installs (`logging.basicConfig` with
+    a rich handler): the service's logs stay its own JSON lines (`service.logging`)."""
+    root = logging.getLogger()
+    guard = logging.NullHandler()
+    root.addHandler(guard)  # basicConfig does nothing while the root logger has a handler
+    try:
+        return MCPServer("vaora", instructions="Physics puzzles for VLMs: get_task shows a scene and its "
+                         "prompt; attempt plays it (feedback after each attempt); reward scores a completion.")
+    finally:
+        root.removeHandler(guard)
+
+
 def build_mcp(app: Any) -> MCPServer:
     """The MCP server whose tools run on `app`'s runtime and session store."""
-    server = MCPServer("vaora", instructions="Physics puzzles for VLMs: get_task shows a scene and its prompt; "
-                       "attempt plays it (feedback after each attempt); reward scores a completion.")
+    server = _quiet_server()
 
     async def one(kind: str, body: dict[str, Any]) -> Any:
         runtime = app.state.runtime

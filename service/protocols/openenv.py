@@ -43,7 +43,8 @@ METADATA = {
     "author": "vaora-service", "documentation_url": None, "readme_content": None,
 }
 
-RESPONSES = {**ERROR_RESPONSES, 409: {"model": ErrorEnvelope, "description": "The episode ended, or a step of it runs"}}
+RESPONSES = {**ERROR_RESPONSES,
+             409: {"model": ErrorEnvelope, "description": "The episode ended, or a step of it runs"}}
 
 
 def _body(example: dict[str, Any], description: str) -> dict[str, Any]:
@@ -109,7 +110,8 @@ def observation(episode: Episode) -> dict[str, Any]:
 def ws_error(error: ItemError, code: str | None = None) -> dict[str, Any]:
     """An error message: openenv-core's `{type: error, data: {message, code}}` plus our typed error."""
     if code is None:
-        code = WS_CODE_OF.get(error.code, "EXECUTION_ERROR" if error.code in EXECUTION_CODES else "VALIDATION_ERROR")
+        fallback = "EXECUTION_ERROR" if error.code in EXECUTION_CODES else "VALIDATION_ERROR"
+        code = WS_CODE_OF.get(error.code, fallback)
     return {"type": "error", "data": {"message": error.message, "code": code, "error": error.to_dict(),
                                       "retryable": error.code in RETRYABLE_CODES}}
 
@@ -140,7 +142,8 @@ class _Socket:
         kind, data = message.get("type"), message.get("data", {})
         try:
             if kind == "reset":
-                if self.bound is not None and not (isinstance(data, dict) and data.get("episode_id") == self.bound):
+                resuming = isinstance(data, dict) and data.get("episode_id") == self.bound
+                if self.bound is not None and not resuming:
                     self.store.drop(self.bound)  # a new episode replaces this socket's last one
                     self.bound = None
                 episode = await episodes.start(self.runtime, self.store, data)
@@ -158,7 +161,8 @@ class _Socket:
         except SessionError as exc:
             return ws_error(exc.error)
         hint = "MCP is served at /mcp (streamable HTTP)" if kind == "mcp" else "known: reset, step, state, close"
-        return ws_error(item_error("invalid", "type", f"type: {str(kind)[:32]!r} unknown; {hint}"), "UNKNOWN_TYPE")
+        unknown = item_error("invalid", "type", f"type: {str(kind)[:32]!r} unknown; {hint}")
+        return ws_error(unknown, "UNKNOWN_TYPE")
 
 
 def _refusal(websocket: WebSocket) -> ItemError | None:
@@ -222,8 +226,9 @@ def _http(exc: SessionError) -> ServiceError:
 
 
 @router.post("/reset", summary="OpenEnv: start an episode (named task, or a random one of a split)",
-             responses=RESPONSES, openapi_extra=_body({"task_id": "00006:166", "expert": "sim", "max_attempts": 3},
-                                                      "service.episodes.EpisodeIn (docs/openenv.md)"))
+             responses=RESPONSES,
+             openapi_extra=_body({"task_id": "00006:166", "expert": "sim", "max_attempts": 3},
+                                 "service.episodes.EpisodeIn (docs/openenv.md)"))
 async def reset(request: Request, runtime: RuntimeDep) -> dict[str, Any]:
     """`{env?, task_id? | split?, seed?, max_attempts?, expert?, reward?, ...}` -> `{observation, reward,
     done}`; the observation's `episode_id` names the episode for `/step` and `/state`."""
@@ -235,7 +240,8 @@ async def reset(request: Request, runtime: RuntimeDep) -> dict[str, Any]:
 
 
 @router.post("/step", summary="OpenEnv: one attempt of the episode `episode_id`", responses=RESPONSES,
-             openapi_extra=_body({"episode_id": "<from /reset>", "action": {"completion": "<action>[51, 39, 23]</action>"}},
+             openapi_extra=_body({"episode_id": "<from /reset>",
+                                  "action": {"completion": "<action>[51, 39, 23]</action>"}},
                                  "StepIn: openenv-core's StepRequest plus episode_id"))
 async def step(request: Request, runtime: RuntimeDep) -> dict[str, Any]:
     """`{action: {completion} | {action, action_space?, tool?}, episode_id, timeout_s?}` -> `{observation,
@@ -247,7 +253,8 @@ async def step(request: Request, runtime: RuntimeDep) -> dict[str, Any]:
         raise ServiceError(item_error("invalid", "episode_id", "episode_id: required over HTTP (the id /reset "
                                       "returned; /ws keeps it for you)"))
     try:
-        episode = await episodes.attempt(runtime, _store(request.app), item.episode_id, item.action, item.timeout_s)
+        episode = await episodes.attempt(runtime, _store(request.app), item.episode_id, item.action,
+                                         item.timeout_s)
     except SessionError as exc:
         raise _http(exc) from None
     return observation(episode)
