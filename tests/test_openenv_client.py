@@ -84,6 +84,31 @@ def test_openenv_models_carry_an_episode_over_http(server: Server) -> None:
         assert state.step_count == 2 and state.episode_id == episode_id
 
 
+def test_openenv_harness_session_forwards_the_episode_reward(server: Server) -> None:
+    """openenv-core's StepEnvSessionAdapter (the resource session TRL 1.20's experimental
+    HarnessAsyncGRPOTrainer consumes): its verify() forwards the last step's reward, the episode's."""
+    from openenv.core.env_server.mcp_types import Tool
+    from openenv.core.harness import StepEnvSessionAdapter
+
+    attempt = Tool(name="attempt", description="one attempt", input_schema={
+        "type": "object", "properties": {"completion": {"type": "string"}}, "required": ["completion"]})
+    session = StepEnvSessionAdapter(
+        GenericEnvClient(base_url=server.url, message_timeout_s=120), tool_specs=[attempt],
+        action_builder=lambda name, arguments: {"completion": arguments["completion"]},
+        initial_messages_builder=lambda result, task: [{"role": "user", "content": result.observation["prompt"]}],
+        reset_kwargs={"task_id": TASK, "expert": "sim"})
+    try:
+        assert session.initial_messages()[0]["content"].startswith("You are a physics reasoning agent")
+        assert not session.call_tool("attempt", {"completion": WRONG}).done
+        assert session.call_tool("attempt", {"completion": RIGHT}).done
+        verdict = session.verify([])
+    finally:
+        session.close()
+    expected = feedback(server, [{"completion": WRONG}, {"completion": RIGHT}])["episode"]
+    assert verdict.env_reward == pytest.approx(expected["score"]) and verdict.done
+    assert verdict.metrics["step_count"] == 2
+
+
 def test_openenv_runtime_validator_passes_but_for_its_mcp_shim(server: Server) -> None:
     from openenv.cli._validation import validate_running_environment
 
