@@ -58,8 +58,10 @@ def _raise(error: ItemError) -> None:
 def served_env(runtime: Runtime, name: str) -> Any:
     """A preloaded environment (VAORA_ENVS), or SessionError `unknown_env`."""
     env = runtime.envs.get(name)
+    if env is None and not runtime.envs and runtime.load_error is None:  # the lifespan is still loading
+        _raise(item_error("not_ready", "env", "env: the tasks are still loading; retry shortly (GET /readyz)"))
     if env is None:
-        known = ", ".join(runtime.envs) or "none loaded yet"
+        known = ", ".join(runtime.envs) or "none"
         _raise(item_error("unknown_env", "env", f"env: {name[:64]!r} is not served (VAORA_ENVS: {known})"))
     return env
 
