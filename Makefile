@@ -17,8 +17,10 @@ NODE_STAMP := node_modules/.installed
 
 INTEG := .venv-integrations
 INTEG_STAMP := $(INTEG)/.installed
-PROTO := .venv-protocols
-PROTO_STAMP := $(PROTO)/.installed
+OPENENV := .venv-openenv
+OPENENV_STAMP := $(OPENENV)/.installed
+VERIFIERS := .venv-verifiers
+VERIFIERS_STAMP := $(VERIFIERS)/.installed
 
 .PHONY: install browser serve test test-integrations test-protocols bench clean docker-smoke
 
@@ -70,18 +72,27 @@ test-integrations: $(INTEG_STAMP)
 		tests/test_ray_batch.py tests/test_ray_service.py
 	$(MAKE) test-protocols
 
-# The environment protocols' own clients (openenv-core's GenericEnvClient, HTTP models and validator;
-# verifiers 0.4 scoring vaora_client.verifiers) against the server, which runs from .venv: a venv of their
-# own, since verifiers 0.4.0 pins mcp==2.0.0 where the server pins mcp==2.3.0 (~1 GB).
-$(PROTO_STAMP): clients/pyproject.toml
-	test -x $(PROTO)/bin/python || $(PYTHON) -m venv $(PROTO)
-	$(PROTO)/bin/pip install -q --upgrade pip
-	$(PROTO)/bin/pip install -q openenv-core==0.3.0 -e './clients[verifiers]' pytest pytest-timeout
-	touch $(PROTO_STAMP)
+# The environment protocols' own clients against the server, which runs from .venv: openenv-core's
+# GenericEnvClient, HTTP models, harness session and validator; verifiers 0.4 scoring
+# vaora_client.verifiers. Two venvs of their own: verifiers 0.4.0 pins mcp==2.0.0, which the fastmcp that
+# openenv-core pulls cannot import (and the server pins mcp==2.3.0).
+$(OPENENV_STAMP):
+	test -x $(OPENENV)/bin/python || $(PYTHON) -m venv $(OPENENV)
+	$(OPENENV)/bin/pip install -q --upgrade pip
+	$(OPENENV)/bin/pip install -q openenv-core==0.3.0 httpx pytest pytest-timeout
+	touch $(OPENENV_STAMP)
 
-test-protocols: install $(PROTO_STAMP)
-	VAORA_TEST_SERVER_PYTHON=$(abspath $(BIN)/python) $(PROTO)/bin/python -m pytest -q -p no:cacheprovider \
-		tests/test_openenv_client.py tests/test_client_verifiers.py
+$(VERIFIERS_STAMP): clients/pyproject.toml
+	test -x $(VERIFIERS)/bin/python || $(PYTHON) -m venv $(VERIFIERS)
+	$(VERIFIERS)/bin/pip install -q --upgrade pip
+	$(VERIFIERS)/bin/pip install -q -e './clients[verifiers]' pytest pytest-timeout
+	touch $(VERIFIERS_STAMP)
+
+test-protocols: install $(OPENENV_STAMP) $(VERIFIERS_STAMP)
+	VAORA_TEST_SERVER_PYTHON=$(abspath $(BIN)/python) $(OPENENV)/bin/python -m pytest -q -p no:cacheprovider \
+		tests/test_openenv_client.py
+	VAORA_TEST_SERVER_PYTHON=$(abspath $(BIN)/python) $(VERIFIERS)/bin/python -m pytest -q -p no:cacheprovider \
+		tests/test_client_verifiers.py
 
 bench: install
 	$(BIN)/python benchmarks/speed_phyre.py
@@ -95,4 +106,4 @@ docker-smoke:
 	TORCH_WHEEL="$(TORCH_WHEEL)" PIP_CA="$(PIP_CA)" docker/smoke.sh $(BASE)
 
 clean:
-	rm -rf $(VENV) $(INTEG) $(PROTO) node_modules native/.box2d
+	rm -rf $(VENV) $(INTEG) $(OPENENV) $(VERIFIERS) node_modules native/.box2d

@@ -20,7 +20,8 @@ pytest_plugins = ["browser"]  # the headless Chromium fixture for page tests
 ROOT = Path(__file__).resolve().parents[1]
 START_TIMEOUT_S = 120  # spawning and preloading the workers (tasks, expert) on a busy 2-core machine
 WEIGHTS = ROOT / "expert" / "weights"
-# The protocol clients' venv (.venv-protocols) has no service installed: it names the Python that has.
+# The protocol clients' venvs (.venv-openenv, .venv-verifiers) have no service installed: they name the
+# Python that has it.
 SERVER_PYTHON = os.environ.get("VAORA_TEST_SERVER_PYTHON") or sys.executable
 
 

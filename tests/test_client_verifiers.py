@@ -9,7 +9,7 @@ import base64
 import httpx
 import pytest
 
-pytest.importorskip("verifiers", reason="verifiers runs in `make test-integrations` (.venv-protocols)")
+pytest.importorskip("verifiers", reason="verifiers runs in `make test-integrations` (.venv-verifiers)")
 
 import verifiers.v1 as vf  # noqa: E402
 from verifiers.v1.graph import MessageNode  # noqa: E402

@@ -7,7 +7,7 @@ from __future__ import annotations
 import httpx
 import pytest
 
-pytest.importorskip("openenv", reason="openenv-core runs in `make test-integrations` (.venv-protocols)")
+pytest.importorskip("openenv", reason="openenv-core runs in `make test-integrations` (.venv-openenv)")
 
 from openenv.core.env_server.types import (  # noqa: E402
     ResetRequest,
