@@ -12,7 +12,15 @@ NATIVE_SOURCES := native/pyproject.toml native/CMakeLists.txt $(wildcard native/
 INTEG := .venv-integrations
 INTEG_STAMP := $(INTEG)/.installed
 
-.PHONY: install browser serve test test-integrations bench clean docker-smoke
+# The client supports Python 3.10 (many verl/TRL images run it): its own tests in a 3.10 venv (pyenv's
+# 3.10.13), against a server run by the main venv's Python (the server needs 3.11).
+PY310 := .venv-py310
+PY310_STAMP := $(PY310)/.installed
+CLIENT_TESTS := tests/test_client_client.py tests/test_client_errors.py tests/test_client_limits.py \
+	tests/test_client_passk.py tests/test_client_episode.py tests/test_client_score.py tests/test_client_cli.py \
+	tests/test_client_exported_members.py tests/test_cli_jsonl.py
+
+.PHONY: install browser serve test test-integrations test-client-py310 bench clean docker-smoke
 
 $(STAMP): pyproject.toml clients/pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -57,6 +65,15 @@ test-integrations: $(INTEG_STAMP)
 		tests/test_client_trl_multiturn.py tests/test_client_datasets.py tests/test_client_live.py \
 		tests/test_ray_batch.py tests/test_ray_service.py
 
+$(PY310_STAMP): clients/pyproject.toml
+	test -x $(PY310)/bin/python || PYENV_VERSION=3.10.13 python3.10 -m venv $(PY310)
+	$(PY310)/bin/pip install -q 'pytest>=8' 'pytest-timeout>=2.3' 'hypothesis>=6.100' 'tqdm>=4.66' -e ./clients
+	touch $(PY310_STAMP)
+
+test-client-py310: install $(PY310_STAMP)
+	VAORA_TEST_SERVER_PYTHON=$(abspath $(BIN)/python) $(PY310)/bin/python -m pytest -q -p no:cacheprovider \
+		$(CLIENT_TESTS)
+
 bench: install
 	$(BIN)/python benchmarks/speed_phyre.py
 	$(BIN)/python benchmarks/fidelity_phyre.py
@@ -69,4 +86,4 @@ docker-smoke:
 	TORCH_WHEEL="$(TORCH_WHEEL)" PIP_CA="$(PIP_CA)" docker/smoke.sh $(BASE)
 
 clean:
-	rm -rf $(VENV) $(INTEG)
+	rm -rf $(VENV) $(INTEG) $(PY310)

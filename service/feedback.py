@@ -10,6 +10,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from service.action_space import range_text
 from sim import render
 from sim.coords import ImageFrame
 from sim.labels import scene_label
@@ -100,22 +101,25 @@ def _ends(replay: Replay) -> str:
     return f"At the end: {'; '.join(parts)}."
 
 
-def _result(outcome: Outcome, goal: str) -> str:
+def _result(outcome: Outcome, goal: str, action_space: str | None) -> str:
     if outcome.status is SimulationStatus.INVALID:
         why = INVALID_REASONS.get(outcome.invalid_reason or "", outcome.invalid_reason or "it is not allowed")
+        allowed = range_text(outcome.env, action_space) if action_space else None
+        if outcome.invalid_reason == "out_of_range" and allowed:  # the range of the space the action was read in
+            why = f"the action is outside the allowed range of the {action_space} action space ({allowed})"
         return f"Result: INVALID — {why}; nothing was simulated."
     if outcome.status is SimulationStatus.SOLVED:
         return f"Result: SOLVED — {goal} (step {outcome.steps})."
     return f"Result: NOT SOLVED — it is not true at the end that {goal}."
 
 
-def feedback(replay: Replay) -> Feedback:
-    """The feedback text and key frames of one attempt's replay."""
+def feedback(replay: Replay, action_space: str | None = None) -> Feedback:
+    """The feedback text and key frames of one attempt's replay (`action_space`: the space it was read in)."""
     outcome, scene = replay.outcome, replay.scene
     goal_names = (scene.bodies[scene.goal.body1].name, scene.bodies[scene.goal.body2].name)
     relation = "is inside" if scene.goal.relation != "TOUCHING" else "touches"
     goal = f"the [{goal_names[0]}] {relation} the [{goal_names[1]}]"
-    lines = [_placed(outcome), _result(outcome, goal)]
+    lines = [_placed(outcome), _result(outcome, goal, action_space)]
     frames: list[KeyFrame] = []
     if outcome.status is not None and outcome.status is not SimulationStatus.INVALID:
         events = {e.subject: e for e in outcome.events}

@@ -60,6 +60,15 @@ def _bearer_ok(headers: dict[bytes, bytes], keys: tuple[bytes, ...]) -> bool:
     return any([hmac.compare_digest(token, key) for key in keys]) and bool(token)
 
 
+def _auth_refusal(headers: dict[bytes, bytes]) -> ItemError:
+    """401 that tells a missing key from a wrong one (the key itself is never echoed)."""
+    if not headers.get(b"authorization", b"").strip():
+        return item_error("unauthorized", "authorization", "authorization: key missing: this server needs "
+                          "'Authorization: Bearer <key>' (the client reads VAORA_API_KEY)")
+    return item_error("unauthorized", "authorization", "authorization: key wrong: the bearer key sent is not "
+                      "one of the server's VAORA_API_KEY keys (or the header is not 'Bearer <key>')")
+
+
 class EdgeMiddleware:
     """Everything decided about a request before a handler runs, and what it answers when it fails.
 
@@ -167,8 +176,7 @@ class EdgeMiddleware:
         path = scope.get("path", "")
         if self.keys and not any(path == p or path.startswith(p + "/") for p in OPEN_PATHS):
             if not _bearer_ok(headers, self.keys):
-                return item_error("unauthorized", "authorization",
-                                  "authorization: send 'Authorization: Bearer <key>' (VAORA_API_KEY)")
+                return _auth_refusal(headers)
         if scope.get("method") == "POST" and not _is_json(_media_type(headers)):
             given = _media_type(headers) or "none"
             return item_error("unsupported_media_type", "content-type",

@@ -20,6 +20,9 @@ pytest_plugins = ["browser"]  # the headless Chromium fixture for page tests
 ROOT = Path(__file__).resolve().parents[1]
 START_TIMEOUT_S = 120  # spawning and preloading the workers (tasks, expert) on a busy 2-core machine
 WEIGHTS = ROOT / "expert" / "weights"
+# The interpreter of `vaora serve`: this one, or the main venv's when the client's tests run on another
+# Python (`make test-client-py310`: the client on 3.10, the server on 3.11).
+SERVER_PYTHON = os.environ.get("VAORA_TEST_SERVER_PYTHON") or sys.executable
 
 
 def shipped_split() -> str:
@@ -90,7 +93,7 @@ def start_server(log_dir: Path, **settings: str) -> Server:
     log = log_dir / f"serve-{port}.log"
     env = {**os.environ, **TEST_SETTINGS, **settings, "VAORA_HOST": "127.0.0.1", "VAORA_PORT": str(port)}
     process = subprocess.Popen(
-        [sys.executable, "-m", "service.cli", "serve"],
+        [SERVER_PYTHON, "-m", "service.cli", "serve"],
         cwd=ROOT,
         env=env,
         stdout=subprocess.DEVNULL,

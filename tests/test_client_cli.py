@@ -6,7 +6,7 @@ import json
 from pathlib import Path
 
 import pytest
-from client_fakes import StubService
+from client_fakes import ScriptedServer, Step, StubService
 from vaora_client.cli import EXIT_STOPPED, main
 
 
@@ -61,31 +61,39 @@ def test_passk_counts_error_lines_as_failed_attempts(tmp_path: Path, capsys: pyt
     assert result["pass_at_percent"] == {"1": 0.0, "3": 50.0}  # a: solved on its 3rd attempt; b: never
 
 
-def test_passk_refuses_a_null_task_id(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    (tmp_path / "s.jsonl").write_text(json.dumps({"task_id": None, "success": True}) + "\n")
-    assert main(["passk", "--input", str(tmp_path / "s.jsonl")]) == 1
-    assert "record 1: task_id must be a task id, got None" in capsys.readouterr().err
+def test_passk_counts_a_null_task_id_as_a_bad_line(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    lines = [{"task_id": "a", "success": True}, {"task_id": None, "success": True}]
+    (tmp_path / "s.jsonl").write_text("".join(json.dumps(r) + "\n" for r in lines))
+    assert main(["passk", "--input", str(tmp_path / "s.jsonl"), "--k", "1", "--json"]) == 0
+    out = capsys.readouterr()
+    assert "line 2: task_id must be a task id, got None" in out.err and "1 bad lines not counted" in out.err
+    assert json.loads(out.out)[0]["tasks"] == 1
 
 
-def test_score_against_dead_service_exits_resumable(tmp_path: Path) -> None:
+def test_score_stops_resumable_on_an_outage_after_the_service_answered(tmp_path: Path) -> None:
+    (tmp_path / "in.jsonl").write_text(json.dumps({"task_id": "a", "completion": "x"}) + "\n")
+    busy = Step(503, {"error": {"code": "not_ready", "message": "starting"}}, {"Retry-After": "0"})
+    with ScriptedServer({"/limits": [Step(200, {"max_batch_items": 64})], "/reward": [busy]}) as server:
+        code = main(
+            [
+                "score", "--url", server.url, "--input", str(tmp_path / "in.jsonl"),
+                "--output", str(tmp_path / "out.jsonl"), "--quiet", "--max-attempts", "2",
+            ]
+        )
+        assert len(server.attempts("/reward")) == 2  # retried (the outage policy), then stopped
+    assert code == EXIT_STOPPED
+
+
+def test_score_of_a_service_never_reached_says_where_it_looked(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
     (tmp_path / "in.jsonl").write_text(json.dumps({"task_id": "a", "completion": "x"}) + "\n")
     with StubService() as server:
         url = server.url
-    code = main(
-        [
-            "score",
-            "--url",
-            url,
-            "--input",
-            str(tmp_path / "in.jsonl"),
-            "--output",
-            str(tmp_path / "out.jsonl"),
-            "--no-progress",
-            "--max-attempts",
-            "2",
-        ]
-    )
-    assert code == EXIT_STOPPED
+    code = main(["score", "--url", url, "--input", str(tmp_path / "in.jsonl"), "--output",
+                 str(tmp_path / "out.jsonl"), "--quiet"])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 1 and err[-1].startswith(f"vaora-client score: cannot reach {url}: is `vaora serve` running?")
 
 
 def test_dataset_command(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:

@@ -29,10 +29,13 @@ def test_rows_carry_prompt_image_and_task_id() -> None:
         verl[1]["extra_info"]["task_id"] == "00000:001"
         and verl[1]["reward_model"]["ground_truth"] == "00000:001"
     )
-    assert verl[1]["prompt"][0]["content"].count(IMAGE_TOKEN) == 1  # one image token per image
+    # One image token per image, where the prompt has it (the stub's prompt ends with it)
+    assert verl[1]["prompt"][0]["content"] == "Solve task 00000:001. <image>"
     assert verl[1]["data_source"] == "vaora/phyre" and verl[1]["images"] == [{"bytes": PNG_1X1}]
     trl = trl_rows(rows)
-    assert trl["task_id"] == StubService.TASKS[:3] and trl["prompt"][0][0]["content"][0] == {"type": "image"}
+    assert trl["task_id"] == StubService.TASKS[:3]
+    assert trl["prompt"][0][0]["content"] == [{"type": "text", "text": "Solve task 00000:000. "}, {"type": "image"}]
+    assert trl["tool"] == ["", "", ""] and verl[0]["extra_info"]["tool"] == ""  # PHYRE has no tools
 
 
 def test_build_writes_parquet_and_hf_dataset(tmp_path: Path) -> None:
@@ -80,7 +83,7 @@ def test_verl_rl_dataset_reads_the_parquet(tmp_path: Path) -> None:
     )
     row = dataset[1]
     content = row["raw_prompt"][0]["content"]
-    assert [part["type"] for part in content] == ["image", "text"] and "00000:001" in content[1]["text"]
-    assert content[0]["image"].size == (1, 1)
+    assert [part["type"] for part in content] == ["text", "image"] and "00000:001" in content[0]["text"]
+    assert content[1]["image"].size == (1, 1)
     assert row["extra_info"]["task_id"] == "00000:001" and row["reward_model"]["ground_truth"] == "00000:001"
     assert row["data_source"] == "vaora/phyre"

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import logging
 import random
 import uuid
 from collections.abc import Callable, Mapping, Sequence
@@ -22,6 +23,8 @@ from ._config import (
     USE_CLIENT_DEFAULT,
     RetryPolicy,
     Timeout,
+    api_key_from_env,
+    URL_ENV_VAR,
     url_from_env,
 )
 from .errors import ConnectError, ItemError, RequestContext, TimeoutError, TransportError
@@ -43,6 +46,7 @@ from .models import (
 
 MIN_ATTEMPT_S = 0.05  # an attempt needs at least this much of the budget left to be worth making
 USER_AGENT = "vaora-client/0.1"  # sent on every request, so server logs can tell trainers apart
+log = logging.getLogger("vaora_client")
 
 
 class BaseClient:
@@ -58,6 +62,7 @@ class BaseClient:
             Batches are also cut so that no request is over the server's advertised limits
             (`GET /limits`: `max_batch_items`, `max_body_bytes`).
         headers: Extra headers on every request.
+        api_key: Bearer key sent on every request; None reads `$VAORA_API_KEY` (its first key).
         seed: Seed of the backoff jitter (tests); None draws from the OS.
     """
 
@@ -70,6 +75,7 @@ class BaseClient:
         max_concurrency: int = DEFAULT_MAX_CONCURRENCY,
         max_batch_size: int = DEFAULT_MAX_BATCH_SIZE,
         headers: Mapping[str, str] | None = None,
+        api_key: str | None = None,
         seed: int | None = None,
     ) -> None:
         if max_concurrency < 1 or max_batch_size < 1:
@@ -81,6 +87,10 @@ class BaseClient:
         self.max_concurrency = max_concurrency
         self.max_batch_size = max_batch_size
         self.headers = {"User-Agent": USER_AGENT, "Accept": "application/json", **dict(headers or {})}
+        key = api_key_from_env(api_key)
+        if key and not any(h.lower() == "authorization" for h in self.headers):
+            self.headers["Authorization"] = f"Bearer {key}"
+        self.reached = False  # set by the first answer of the service (any status): outages count from then
         self._random = random.Random(seed)
 
     def _limits(self) -> httpx.Limits:
@@ -141,6 +151,7 @@ class BaseClient:
         policy = call.retry or self.retry
         hint = None
         if response is not None:
+            self.reached = True
             if not policy.retries_status(response.status_code):
                 return None
             hint = _decode.retry_after(response)
@@ -151,7 +162,10 @@ class BaseClient:
         delay = self._random.uniform(0.0, policy.backoff_cap(attempts.count))
         if hint is not None:
             delay = max(delay, hint)
-        remaining = None if policy.total is None else policy.total - attempts.elapsed()
+        budget = policy.total
+        if not self.reached and isinstance(error, httpx.ConnectError | httpx.ConnectTimeout) and policy.first_contact is not None:
+            budget = policy.first_contact if budget is None else min(budget, policy.first_contact)
+        remaining = None if budget is None else budget - attempts.elapsed()
         # The budget is used to its end: the last wait is cut short so one more attempt lands at the
         # deadline, unless the server itself asked for a wait that runs past it.
         give_up = policy.out_of_attempts(attempts.count) or (
@@ -161,12 +175,30 @@ class BaseClient:
             if response is not None:
                 return None
             raise self._transport_error(call, attempts, error)
-        return delay if remaining is None else min(delay, remaining - MIN_ATTEMPT_S)
+        delay = delay if remaining is None else min(delay, remaining - MIN_ATTEMPT_S)
+        log.warning(
+            "%s %s: %s; retrying in %.1f s (attempt %d, %.0f s into a %s budget)",
+            call.method, call.path, _reason(response, error), delay, attempts.count + 1, attempts.elapsed(),
+            "no" if budget is None else f"{budget:.0f} s",
+        )
+        return delay
 
     def _transport_error(self, call: Call, attempts: Attempts, error: BaseException | None) -> TransportError:
         context = self._context(call, attempts)
-        if isinstance(error, httpx.TimeoutException):
-            exc: TransportError = TimeoutError(f"timed out: {error!r}", context=context)
+        if isinstance(error, httpx.ConnectTimeout) and not self.reached:
+            exc: TransportError = TimeoutError(
+                f"cannot reach {str(self.base_url).rstrip('/')}: no connection within the connect timeout; is `vaora serve` "
+                f"running there? Check --url / ${URL_ENV_VAR}",
+                context=context,
+            )
+        elif isinstance(error, httpx.TimeoutException):
+            exc = TimeoutError(f"timed out: {error!r}", context=context)
+        elif isinstance(error, httpx.ConnectError) and not self.reached:
+            exc = ConnectError(
+                f"cannot reach {str(self.base_url).rstrip('/')}: is `vaora serve` running? Check --url / ${URL_ENV_VAR} "
+                f"(connection failed: {error})",
+                context=context,
+            )
         elif isinstance(error, httpx.NetworkError | httpx.RemoteProtocolError):
             exc = ConnectError(f"connection failed: {error!r}", context=context)
         else:
@@ -332,8 +364,11 @@ class BaseClient:
         )
         return self._raw_op(call, lambda a: self._ok(a).content)
 
-    def _op_prompt(self, env: str, task_id: str, timeout: TimeoutArg) -> Op[Prompt]:
-        call = Call("GET", f"/tasks/{_quote(env)}/{_quote(task_id)}/prompt", self.new_request_id(), timeout)
+    def _op_prompt(self, env: str, task_id: str, timeout: TimeoutArg, tool: str | None = None) -> Op[Prompt]:
+        params = {"tool": tool} if tool else None
+        call = Call(
+            "GET", f"/tasks/{_quote(env)}/{_quote(task_id)}/prompt", self.new_request_id(), timeout, params=params
+        )
         return self._raw_op(
             call, lambda a: _decode.prompt(self._ok(a), env=env, task_id=task_id, context=a.context)
         )
@@ -354,6 +389,17 @@ class BaseClient:
     def _op_probe(self, path: str, timeout: TimeoutArg) -> Op[Readiness]:
         call = Call("GET", path, self.new_request_id(), timeout, retry=NO_RETRY)
         return self._raw_op(call, _decode.readiness)
+
+
+def _reason(response: httpx.Response | None, error: BaseException | None) -> str:
+    """Why an attempt is retried, for the log: the status and the service's error code, or the error."""
+    if response is not None:
+        try:
+            code = response.json().get("error", {}).get("code")
+        except (ValueError, AttributeError):
+            code = None
+        return f"{response.status_code}" + (f" {code}" if code else "")
+    return f"{type(error).__name__}: {error}"
 
 
 def _quote(segment: str) -> str:

@@ -15,6 +15,10 @@ DEFAULT_MAX_BATCH_SIZE = 256  # items per HTTP request at most; the server's adv
 RETRY_STATUSES_EXCLUDED = frozenset({501, 505})  # 5xx that never get better by asking again (RFC 9110 15.6)
 REQUEST_ID_HEADER = "X-Request-ID"  # accepted and echoed by the service, logged on both sides
 RETRY_TOTAL_ENV_VAR = "VAORA_RETRY_TOTAL_S"  # the outage budget, read where a client is made
+API_KEY_ENV_VAR = "VAORA_API_KEY"  # the bearer key sent when none is passed (the server's own variable)
+# Before the service has answered once, a refused or unreachable connection is a wrong URL or a server
+# that is not running far more often than an outage: such a call ends after this many seconds.
+DEFAULT_FIRST_CONTACT_S = 5.0
 # Ten minutes: long enough for a reward server to be restarted (pool start-up preloads every task and the
 # expert in each worker), short enough that a dead server stops a training run the same hour.
 DEFAULT_RETRY_TOTAL_S = 600.0
@@ -83,6 +87,9 @@ class RetryPolicy:
         total: Budget for the whole call, waits included, seconds; `None` for no budget. No attempt
             starts, and no wait is begun, that would run past it.
         retry_after_max: Longest `Retry-After` the client honours, seconds.
+        first_contact: Until the service has answered once (any status), connection errors end a call
+            after this many seconds ("cannot reach URL"); `total` applies from the first answer on.
+            None: `total` from the start.
     """
 
     max_attempts: int | None = None
@@ -90,6 +97,7 @@ class RetryPolicy:
     backoff_max: float = 10.0
     total: float | None = field(default_factory=lambda: retry_total_from_env())
     retry_after_max: float = 60.0
+    first_contact: float | None = DEFAULT_FIRST_CONTACT_S
 
     def __post_init__(self) -> None:
         if self.max_attempts is not None and self.max_attempts < 1:
@@ -136,3 +144,10 @@ NO_RETRY = RetryPolicy(max_attempts=1, total=None)
 def url_from_env(url: str | None) -> str:
     """`url`, else `$VAORA_URL`, else the local default."""
     return url or os.environ.get(URL_ENV_VAR) or DEFAULT_URL
+
+
+def api_key_from_env(api_key: str | None) -> str | None:
+    """`api_key`, else the first key of `$VAORA_API_KEY` (the server's comma-separated list), else None."""
+    raw = api_key if api_key is not None else os.environ.get(API_KEY_ENV_VAR, "")
+    keys = [k.strip() for k in raw.split(",") if k.strip()]
+    return keys[0] if keys else None

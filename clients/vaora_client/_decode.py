@@ -320,6 +320,9 @@ def task_info(obj: Mapping[str, Any], *, env: str, task_id: str) -> TaskInfo:
         task_id=str(obj.get("task_id", task_id)),
         description=None if description is None else str(description),
         raw=dict(obj),
+        tools=tuple(
+            str(t["name"] if isinstance(t, Mapping) else t) for t in obj.get("tools") or () if t is not None
+        ),
     )
 
 
@@ -338,7 +341,8 @@ def prompt(response: httpx.Response, *, env: str, task_id: str, context: Request
     image = next(
         (body[key] for key in ("image_url", "image", "image_path") if isinstance(body.get(key), str)), None
     )
-    return Prompt(env=env, task_id=task_id, text=text, image_url=image)
+    tool = body.get("tool")
+    return Prompt(env=env, task_id=task_id, text=text, image_url=image, tool=tool if isinstance(tool, str) else None)
 
 
 def remote_rewards(body: Any, context: RequestContext) -> RemoteRewards:

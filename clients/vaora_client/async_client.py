@@ -216,9 +216,9 @@ class AsyncClient(BaseClient):
         """See `Client.image`."""
         return await self._run(self._op_image(env, task_id, timeout))
 
-    async def prompt(self, env: str, task_id: str, *, timeout: TimeoutArg = D) -> Prompt:
+    async def prompt(self, env: str, task_id: str, *, tool: str | None = None, timeout: TimeoutArg = D) -> Prompt:
         """See `Client.prompt`."""
-        return await self._run(self._op_prompt(env, task_id, timeout))
+        return await self._run(self._op_prompt(env, task_id, timeout, tool))
 
     async def get_reward(
         self,

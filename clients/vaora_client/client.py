@@ -218,9 +218,9 @@ class Client(BaseClient):
         """The task's initial scene as PNG bytes."""
         return self._run(self._op_image(env, task_id, timeout))
 
-    def prompt(self, env: str, task_id: str, *, timeout: TimeoutArg = D) -> Prompt:
-        """The appendix prompt for the task."""
-        return self._run(self._op_prompt(env, task_id, timeout))
+    def prompt(self, env: str, task_id: str, *, tool: str | None = None, timeout: TimeoutArg = D) -> Prompt:
+        """The appendix prompt for the task (Virtual Tools: describing `tool`, default the task's first)."""
+        return self._run(self._op_prompt(env, task_id, timeout, tool))
 
     def get_reward(
         self,

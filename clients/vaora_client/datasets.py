@@ -11,6 +11,7 @@ from typing import Any
 
 from .client import AsyncClient
 from .errors import MissingExtraError
+from .resume import ResumeError
 
 __all__ = [
     "DatasetSummary",
@@ -27,6 +28,8 @@ DATA_SOURCE_PREFIX = "vaora/"  # verl's data_source; vaora_client.verl reads the
 ABILITY = "physical_reasoning"  # verl's `ability` column
 FORMATS = ("verl", "trl")
 SIDES = ("train", "test")  # a paper split `crossN` is the pair `crossN-train` / `crossN-test`
+ALL_TOOLS = "all"
+EXTRA_HINT = "pip install 'vaora-client[datasets]' (from a checkout: pip install './clients[datasets]')"
 
 
 @dataclass(frozen=True, slots=True)
@@ -39,6 +42,7 @@ class Row:
     task_id: str
     prompt: str
     image_png: bytes
+    tool: str | None = None  # Virtual Tools: the tool the prompt describes (one row per tool)
 
 
 @dataclass(frozen=True, slots=True)
@@ -65,20 +69,58 @@ async def split_sides(client: AsyncClient, env: str, split: str | None) -> list[
     return [split]
 
 
-async def fetch_rows(client: AsyncClient, env: str, split: str | None, limit: int | None = None) -> list[Row]:
-    """Every task of the split with its prompt and image, in the service's order."""
+async def fetch_rows(
+    client: AsyncClient, env: str, split: str | None, limit: int | None = None, tool: str | None = None
+) -> list[Row]:
+    """Every task of the split with its prompt and image, in the service's order.
+
+    An env whose tasks list tools (Virtual Tools) gets one row per task and tool (`tool`: that tool only;
+    None or "all": each of the task's tools), each with the prompt describing that tool.
+    """
     ids = await client.tasks(env, split=split)
     ids = ids[:limit] if limit else ids
+    has_tools = bool(ids) and bool((await client.task(env, ids[0])).tools)
 
-    async def one(index: int, task_id: str) -> Row:
-        prompt, image = await asyncio.gather(client.prompt(env, task_id), client.image(env, task_id))
-        return Row(env=env, split=split, index=index, task_id=task_id, prompt=prompt.text, image_png=image)
+    async def tools_of(task_id: str) -> list[str | None]:
+        if not has_tools:
+            return [None]
+        if tool not in (None, ALL_TOOLS):
+            return [tool]
+        return list((await client.task(env, task_id)).tools)
 
-    return list(await asyncio.gather(*(one(i, t) for i, t in enumerate(ids))))
+    async def one(task_id: str, name: str | None) -> tuple[str, str, bytes, str | None]:
+        prompt, image = await asyncio.gather(client.prompt(env, task_id, tool=name), client.image(env, task_id))
+        return task_id, prompt.text, image, name
+
+    tools = await asyncio.gather(*(tools_of(t) for t in ids))
+    fetched = await asyncio.gather(*(one(t, name) for t, names in zip(ids, tools) for name in names))
+    return [
+        Row(env=env, split=split, index=i, task_id=task_id, prompt=text, image_png=image, tool=name)
+        for i, (task_id, text, image, name) in enumerate(fetched)
+    ]
 
 
-def _text_without_token(prompt: str) -> str:
-    return prompt.replace(IMAGE_TOKEN, "").strip()
+def _parts(prompt: str) -> tuple[str, str]:
+    """The prompt's text before and after its `<image>` (none: the image goes first)."""
+    before, token, after = prompt.partition(IMAGE_TOKEN)
+    return (before, after) if token else ("", prompt)
+
+
+def _verl_text(prompt: str) -> str:
+    """The user turn with one `<image>`, where the prompt puts it ("This is the input scene: <image>")."""
+    before, after = _parts(prompt)
+    return before + IMAGE_TOKEN + after.replace(IMAGE_TOKEN, "")
+
+
+def _trl_content(prompt: str) -> list[dict[str, Any]]:
+    """Text, image, text: the image part where the prompt's `<image>` is."""
+    before, after = _parts(prompt)
+    after = after.replace(IMAGE_TOKEN, "")
+    return [
+        *([{"type": "text", "text": before}] if before.strip() else []),
+        {"type": "image"},
+        *([{"type": "text", "text": after}] if after.strip() else []),
+    ]
 
 
 def verl_rows(rows: Sequence[Row]) -> list[dict[str, Any]]:
@@ -86,7 +128,7 @@ def verl_rows(rows: Sequence[Row]) -> list[dict[str, Any]]:
     return [
         {
             "data_source": f"{DATA_SOURCE_PREFIX}{row.env}",
-            "prompt": [{"role": "user", "content": f"{IMAGE_TOKEN}\n{_text_without_token(row.prompt)}"}],
+            "prompt": [{"role": "user", "content": _verl_text(row.prompt)}],
             "images": [{"bytes": row.image_png}],
             "ability": ABILITY,
             "reward_model": {"style": "rule", "ground_truth": row.task_id},
@@ -95,6 +137,7 @@ def verl_rows(rows: Sequence[Row]) -> list[dict[str, Any]]:
                 "env": row.env,
                 "split": row.split or "",
                 "index": row.index,
+                "tool": row.tool or "",
             },
         }
         for row in rows
@@ -106,16 +149,14 @@ def trl_rows(rows: Sequence[Row]) -> dict[str, list[Any]]:
     return {
         "prompt": [
             [
-                {
-                    "role": "user",
-                    "content": [{"type": "image"}, {"type": "text", "text": _text_without_token(r.prompt)}],
-                }
+                {"role": "user", "content": _trl_content(r.prompt)}
             ]
             for r in rows
         ],
         "image": [{"bytes": r.image_png, "path": None} for r in rows],
         "task_id": [r.task_id for r in rows],
         "env": [r.env for r in rows],
+        "tool": [r.tool or "" for r in rows],
     }
 
 
@@ -124,7 +165,7 @@ def _write_verl(rows: Sequence[Row], path: Path) -> None:
         import pyarrow as pa
         import pyarrow.parquet as pq
     except ImportError as exc:
-        raise MissingExtraError("parquet output needs pyarrow: pip install 'vaora-client[datasets]'") from exc
+        raise MissingExtraError(f"parquet output needs pyarrow: {EXTRA_HINT}") from exc
     path.parent.mkdir(parents=True, exist_ok=True)
     pq.write_table(pa.Table.from_pylist(verl_rows(rows)), path)
 
@@ -134,9 +175,7 @@ def _write_trl(rows: Sequence[Row], path: Path) -> None:
         import datasets
         import PIL  # noqa: F401 - datasets.Image() encodes with it
     except ImportError as exc:
-        raise MissingExtraError(
-            "the TRL dataset needs `datasets`: pip install 'vaora-client[datasets]'"
-        ) from exc
+        raise MissingExtraError(f"the TRL dataset needs `datasets`: {EXTRA_HINT}") from exc
     columns = trl_rows(rows)
     features = datasets.Features(
         {
@@ -149,6 +188,7 @@ def _write_trl(rows: Sequence[Row], path: Path) -> None:
             "image": datasets.Image(),
             "task_id": datasets.Value("string"),
             "env": datasets.Value("string"),
+            "tool": datasets.Value("string"),
         }
     )
     for turn in columns["prompt"]:  # Arrow structs need every key on every part
@@ -164,21 +204,34 @@ async def build_dataset(
     out: Path,
     formats: Sequence[str] = FORMATS,
     limit: int | None = None,
+    *,
+    tool: str | None = None,
+    overwrite: bool = False,
 ) -> DatasetSummary:
     """Write `out/verl/<split>.parquet` and/or `out/trl/<split>/` (a `datasets.load_from_disk` folder),
     and `out/manifest-<env>-<split>.json`; for a paper split named without a side (`cross1`), each of its
     sides (`cross1-train`, `cross1-test`).
 
+    Virtual Tools: a row per task and tool (`tool`: one tool only), the tool in `extra_info.tool` / `tool`.
+
     Raises:
         MissingExtraError: pyarrow or datasets is not installed (the `datasets` extra).
         ValueError: An unknown format.
+        ResumeError: A file to write exists and `overwrite` is False (nothing is written).
     """
     unknown = set(formats) - set(FORMATS)
     if unknown:
         raise ValueError(f"unknown format(s) {sorted(unknown)}; known: {', '.join(FORMATS)}")
+    sides = await split_sides(client, env, split)
+    if not overwrite:
+        targets = [out / "verl" / f"{side or 'all'}.parquet" for side in sides if "verl" in formats]
+        targets += [out / "trl" / (side or "all") for side in sides if "trl" in formats]
+        existing = [str(path) for path in targets if path.exists()]
+        if existing:
+            raise ResumeError(f"{', '.join(existing)} already exist: pass --overwrite to replace them")
     total, paths = 0, []
-    for side in await split_sides(client, env, split):
-        rows = await fetch_rows(client, env, side, limit)
+    for side in sides:
+        rows = await fetch_rows(client, env, side, limit, tool)
         name = side or "all"
         written = []
         if "verl" in formats:

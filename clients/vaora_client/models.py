@@ -294,6 +294,7 @@ class TaskInfo:
     task_id: str
     description: str | None
     raw: Mapping[str, Any] = field(default_factory=dict, repr=False)
+    tools: tuple[str, ...] = ()  # Virtual Tools: the task's tools, the first the default; () for PHYRE
 
 
 @dataclass(frozen=True, slots=True)
@@ -304,6 +305,7 @@ class Prompt:
     task_id: str
     text: str
     image_url: str | None = None
+    tool: str | None = None  # Virtual Tools: the tool whose shape the prompt describes
 
 
 @dataclass(frozen=True, slots=True)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import math
 from collections import defaultdict
 from collections.abc import Iterable, Mapping, Sequence
@@ -14,6 +15,7 @@ __all__ = [
     "check_task_ids",
     "failed_of",
     "pass_at_k",
+    "readable_records",
     "success_of",
     "table",
 ]
@@ -67,12 +69,50 @@ def failed_of(record: Mapping[str, Any]) -> bool:
     return success_of(record) is None and record.get("error") not in (None, "", {})
 
 
+def task_id_problem(record: Mapping[str, Any]) -> str | None:
+    """Why a record's task id cannot be counted (missing, null, empty), or None when it can."""
+    task_id = record.get("task_id")
+    if not isinstance(task_id, str | int) or isinstance(task_id, bool) or not str(task_id).strip():
+        return f"task_id must be a task id, got {task_id!r}"
+    return None
+
+
+def readable_records(lines: Iterable[str]) -> tuple[list[dict[str, Any]], list[tuple[int, str]]]:
+    """The countable records of JSONL lines, and (line number, why) for each line that is not one.
+
+    Not countable: a line that is not a JSON object, one without a task id, one with neither a success, an
+    error, a completion nor attempts. Blank lines are skipped; line numbers count from 1.
+    """
+    records, bad = [], []
+    for number, line in enumerate(lines, start=1):
+        if not line.strip():
+            continue
+        try:
+            record = json.loads(line)
+        except ValueError as exc:
+            bad.append((number, f"not JSON ({exc})"))
+            continue
+        if not isinstance(record, dict):
+            bad.append((number, f"not a JSON object ({type(record).__name__})"))
+            continue
+        problem = task_id_problem(record)
+        if problem is None and success_of(record) is None and not failed_of(record) and not (
+            "completion" in record or "attempts" in record
+        ):
+            problem = "no success, error, completion or attempts"
+        if problem:
+            bad.append((number, problem))
+        else:
+            records.append(record)
+    return records, bad
+
+
 def check_task_ids(records: Sequence[Mapping[str, Any]]) -> None:
     """Raise ValueError naming the first record whose task id is missing, null or empty."""
     for number, record in enumerate(records, start=1):
-        task_id = record.get("task_id")
-        if not isinstance(task_id, str | int) or isinstance(task_id, bool) or not str(task_id).strip():
-            raise ValueError(f"record {number}: task_id must be a task id, got {task_id!r}: {str(record)[:200]}")
+        problem = task_id_problem(record)
+        if problem:
+            raise ValueError(f"record {number}: {problem}: {str(record)[:200]}")
 
 
 def pass_at_k(records: Iterable[Mapping[str, Any]], ks: Sequence[int] = DEFAULT_KS) -> list[PassAtK]:

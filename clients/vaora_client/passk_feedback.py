@@ -158,7 +158,7 @@ def feedback_table(results: Sequence[FeedbackPassAtK]) -> str:
 
 def score_episodes(
     client: Client, episodes: Sequence[Episode], turns: int, *, expert: str | None = None,
-    reward: str | None = None,
+    reward: str | None = None, expert_split: str | None = None,
 ) -> list[EpisodeScore]:
     """Score each episode's first `turns` attempts through `/feedback`, stopping at its first solve.
 
@@ -176,7 +176,7 @@ def score_episodes(
             break
         items = [
             FeedbackItem(episodes[i].env, episodes[i].task_id, episodes[i].attempts[:j], expert=expert,
-                         reward=reward, frames=False)
+                         expert_split=expert_split, reward=reward, frames=False)
             for i in active
         ]
         still = []

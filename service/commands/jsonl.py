@@ -10,7 +10,9 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+from collections import Counter, deque
 from collections.abc import Callable, Iterable, Iterator
+from pathlib import Path
 from typing import Any
 
 from service.errors import ItemError, item_error
@@ -60,16 +62,44 @@ def echo(line: str) -> dict[str, Any]:
 
 
 def add_batch_flags(parser: argparse.ArgumentParser) -> None:
-    """`--ray [ADDRESS]` and `--resume`, shared by `vaora reward` and `vaora simulate`."""
+    """`--ray [ADDRESS]`, `--resume` / `--overwrite` and `--quiet`, shared by `vaora reward` and `vaora simulate`
+    (the same words as `vaora-client score`)."""
     parser.add_argument(
         "--ray", nargs="?", const="", default=None, metavar="ADDRESS",
         help="run on a Ray cluster (needs vaora-service[ray]): 'local' starts one here, 'auto' or "
         "HOST:PORT joins one; bare --ray: RAY_ADDRESS, else a running cluster, else a new local one",
     )
-    parser.add_argument(
+    mode = parser.add_mutually_exclusive_group()
+    mode.add_argument(
         "--resume", action="store_true",
-        help="keep the complete lines already in --output and answer only the lines after them",
+        help="keep the lines already in --output and answer only the lines after them; refused unless it "
+        "was made from the same input bytes and settings (recorded beside it in OUTPUT.run.json)",
     )
+    mode.add_argument("--overwrite", action="store_true", help="start --output again")
+    parser.add_argument("--quiet", action="store_true", help="no progress bar")
+
+
+def prepare_output(args: Any, command: str, result_settings: dict[str, Any]) -> int:
+    """Check --resume / --overwrite against --output and its record; the input lines to skip.
+
+    Raises:
+        ResumeError: the output has lines and neither flag, or it was made by another input or settings.
+    """
+    from service.resume import ResumeError, open_output, run_record
+
+    if args.output == "-":
+        return 0
+    output = Path(args.output)
+    if args.input == "-":
+        if args.resume:
+            raise ResumeError("--resume needs --input to be a file (stdin cannot be checked against the record)")
+        from service.resume import check_flags
+
+        check_flags(output, resume=False, overwrite=args.overwrite)
+        output.write_bytes(b"")
+        return 0
+    record = run_record(command, Path(args.input), result_settings)
+    return open_output(output, record, resume=args.resume, overwrite=args.overwrite)
 
 
 def run_lines(
@@ -79,35 +109,57 @@ def run_lines(
     record: Callable[[str, Any], dict[str, Any]],
     unit: str,
     expert: bool = True,
-) -> tuple[int, int, int]:
+    skip: int = 0,
+) -> tuple[int, Counter[str], int]:
     """Every line of --input into --output, in order: on the local pool, or on Ray with `--ray`.
 
-    `expert`: the workers preload the learned expert (simulation alone does not need it). With
-    `--resume`, the complete lines already in --output stay and only the lines after them run.
-    Returns (lines answered now, errors, lines kept from before).
+    `expert`: the workers preload the learned expert (simulation alone does not need it). `skip`: lines
+    already answered in --output (`prepare_output`), which stay; only the lines after them run. An error
+    record keeps the line's fields, and its error names the input line number.
+    Returns (lines answered now, errors by code, lines kept from before).
     """
     from tqdm import tqdm
 
-    from service.resume import resume_point, skip_answered
-
-    skip = resume_point(args.output) if args.resume else 0
     source = sys.stdin if args.input == "-" else open(args.input, encoding="utf-8")
-    sink = sys.stdout if args.output == "-" else open(args.output, "a" if skip else "w", encoding="utf-8")
-    errors = 0
+    sink = sys.stdout if args.output == "-" else open(args.output, "a", encoding="utf-8")
+    errors: Counter[str] = Counter()
+    numbers: deque[int] = deque()  # input line numbers of the lines read and not yet emitted (in order)
+
+    def numbered(stream: Iterable[str]) -> Iterator[str]:
+        """The non-blank lines after the `skip` kept ones, their line numbers queued for `emit`."""
+        seen = 0
+        for number, line in enumerate(stream, start=1):
+            if line.strip():
+                seen += 1
+                if seen > skip:
+                    numbers.append(number)
+                    yield line
 
     def emit(line: str, result: Any) -> None:
-        nonlocal errors
-        errors += isinstance(result, ItemError)
-        out = {**echo(line), "error": result.to_dict()} if isinstance(result, ItemError) else record(line, result)
+        number = numbers.popleft()
+        if isinstance(result, ItemError):
+            errors[result.code] += 1
+            error = {**result.to_dict(), "line": number}
+            error["message"] = f"line {number}: {error['message']}"
+            out = {**echo(line), "error": error}
+        else:
+            out = record(line, result)
         sink.write(json.dumps(out) + "\n")
 
     with source, sink, tqdm(unit=unit, disable=args.quiet or args.output == "-") as bar:
-        lines = skip_answered(source, skip)
+        lines = numbered(source)
         if args.ray is not None:
             done = _on_ray(args.ray, settings, lines, make_job, emit, bar, expert)
         else:
             done = _on_pool(settings, lines, make_job, emit, bar, expert)
     return done, errors, skip
+
+
+def summary(verb: str, done: int, errors: Counter[str], kept: int) -> str:
+    """The last line of a run: lines done, kept from before, errors by code."""
+    resumed = f" (after {kept} already there)" if kept else ""
+    by_code = f" ({', '.join(f'{code} {n}' for code, n in errors.most_common())})" if errors else ""
+    return f"{verb} {done} lines{resumed}, {sum(errors.values())} with errors{by_code}"
 
 
 def _key(job: Any) -> tuple[str, str]:

@@ -6,7 +6,11 @@ import argparse
 import sys
 from typing import Any
 
-from service.commands.jsonl import add_batch_flags, echo, line_job, run_lines
+from service.commands.jsonl import add_batch_flags, echo, line_job, prepare_output, run_lines, summary
+from service.resume import ResumeError
+
+# Defaults a line that names none is scored with, and the experts' knobs: what makes a score.
+RESULT_SETTINGS = ("expert", "expert_split", "reward", "mc_k", "mc_sigma", "hybrid_k", "hybrid_prior")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -24,16 +28,31 @@ def run(args: argparse.Namespace) -> int:
     }
     settings = Settings(**overrides)
     limits = Limits.of(settings)
+    try:
+        skip = prepare_output(args, "vaora reward", result_settings(settings))
+    except ResumeError as exc:
+        print(f"vaora reward: {exc}", file=sys.stderr)
+        return 2
     done, errors, kept = run_lines(
         args,
         settings,
         lambda line: line_job(line, RewardItemIn, lambda item: reward_job(item, limits)),
         lambda line, result: {**echo(line), "reward": result.value},
         "completion",
+        skip=skip,
     )
-    resumed = f" (after {kept} already there)" if kept else ""
-    print(f"scored {done} lines{resumed}, {errors} with errors", file=sys.stderr)
+    print(summary("scored", done, errors, kept), file=sys.stderr)
     return 0
+
+
+def result_settings(settings: Any) -> dict[str, Any]:
+    """The settings that change a line's score when it names none (recorded beside the output)."""
+    from service.vaora import REWARD_VERSION
+
+    return {
+        **{name: getattr(settings, name) for name in RESULT_SETTINGS},
+        "reward_version": REWARD_VERSION,
+    }
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -67,6 +86,5 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "--reward", choices=REWARD_PRESETS, default=None,
         help="reward preset for lines that name none (default VAORA_REWARD, vaora)",
     )
-    parser.add_argument("--quiet", action="store_true", help="no progress bar")
     add_batch_flags(parser)
     parser.set_defaults(func=run)

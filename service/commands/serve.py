@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import errno
 import sys
 from typing import Any
 
@@ -47,6 +48,27 @@ def settings_from(args: argparse.Namespace) -> Settings:
     return Settings(**overrides)
 
 
+def port_in_use(host: str, port: int) -> str | None:
+    """Why `host:port` cannot be bound (checked before any worker starts), or None when it can.
+
+    The socket options are uvicorn's (SO_REUSEADDR), so a port in TIME_WAIT is free here as there.
+    """
+    import socket
+
+    try:
+        infos = socket.getaddrinfo(host, port, type=socket.SOCK_STREAM, flags=socket.AI_PASSIVE)
+    except OSError as exc:
+        return f"cannot resolve the host ({exc.strerror or exc})"
+    family, kind, proto, _, address = infos[0]
+    with socket.socket(family, kind, proto) as probe:
+        probe.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+        try:
+            probe.bind(address)
+        except OSError as exc:
+            return "the address is already in use" if exc.errno == errno.EADDRINUSE else (exc.strerror or str(exc))
+    return None
+
+
 def run(args: argparse.Namespace) -> int:
     """Print the settings, then serve until SIGINT/SIGTERM (finishing accepted work)."""
     import uvicorn
@@ -60,6 +82,11 @@ def run(args: argparse.Namespace) -> int:
         settings = settings_from(args)
     except ValidationError as exc:
         print(f"vaora serve: bad setting: {exc}", file=sys.stderr)
+        return 2
+    busy = port_in_use(settings.host, settings.port)
+    if busy:
+        print(f"vaora serve: cannot listen on http://{settings.host}:{settings.port}: {busy} (another "
+              "vaora serve? pick another --port / VAORA_PORT)", file=sys.stderr)
         return 2
     if settings.backend == "ray":
         from service.ray_cluster import RayUnavailableError, ray_module

@@ -6,7 +6,8 @@ import argparse
 import sys
 from typing import Any
 
-from service.commands.jsonl import add_batch_flags, echo, line_job, run_lines
+from service.commands.jsonl import add_batch_flags, echo, line_job, prepare_output, run_lines, summary
+from service.resume import ResumeError
 
 
 def _record(line: str, result: Any) -> dict[str, Any]:
@@ -35,10 +36,14 @@ def run(args: argparse.Namespace) -> int:
     def job(item: SimulateItemIn) -> SimulateJob:
         return SimulateJob(item.env, item.task_id, tuple(item.action), item.action_space, item.tool)
 
+    try:
+        skip = prepare_output(args, "vaora simulate", {})  # an outcome depends on the line alone
+    except ResumeError as exc:
+        print(f"vaora simulate: {exc}", file=sys.stderr)
+        return 2
     done, errors, kept = run_lines(args, settings, lambda line: line_job(line, SimulateItemIn, job), _record,
-                             "action", expert=False)
-    resumed = f" (after {kept} already there)" if kept else ""
-    print(f"simulated {done} lines{resumed}, {errors} with errors", file=sys.stderr)
+                                   "action", expert=False, skip=skip)
+    print(summary("simulated", done, errors, kept), file=sys.stderr)
     return 0
 
 
@@ -53,6 +58,5 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--input", required=True, help="JSONL file of actions ('-' for stdin)")
     parser.add_argument("--output", required=True, help="JSONL file of results ('-' for stdout)")
     parser.add_argument("--workers", type=int, default=0, help="worker processes (default: one per core)")
-    parser.add_argument("--quiet", action="store_true", help="no progress bar")
     add_batch_flags(parser)
     parser.set_defaults(func=run)

@@ -107,7 +107,10 @@ async def get_task(env: str, task_id: str, runtime: RuntimeDep) -> TaskOut:
         "object2": names.get(scene.goal.body2),
     }
     image, prompt = _links(env, task_id)
+    tools = _call(environment.tools, task_id) if hasattr(environment, "tools") else None
     return TaskOut(
+        tools=None if tools is None else [{"name": name, "shape": shape} for name, shape in tools.items()],
+        default_tool=None if not tools else next(iter(tools)),
         env=env,
         task_id=task_id,
         description=scene.description,
@@ -141,8 +144,11 @@ async def task_image(env: str, task_id: str, runtime: RuntimeDep) -> Response:
 async def task_prompt(
     env: str, task_id: str, runtime: RuntimeDep, tool: str | None = Query(None, max_length=64)
 ) -> PromptOut:
-    """The prompt text; `<image>` marks where the scene image (`image`) goes."""
+    """The prompt text; `<image>` marks where the scene image (`image`) goes. Virtual Tools: the prompt
+    describes one tool's shape, `tool` (default: the task's `default_tool`, obj1)."""
     environment = await _env(runtime, env)
     text = _call(environment.prompt, task_id, tool)
+    if tool is None and hasattr(environment, "tools"):
+        tool = next(iter(_call(environment.tools, task_id)))
     image, _ = _links(env, task_id)
-    return PromptOut(env=env, task_id=task_id, prompt=text, image=image, image_url=image)
+    return PromptOut(env=env, task_id=task_id, prompt=text, image=image, image_url=image, tool=tool)

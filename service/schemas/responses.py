@@ -157,6 +157,8 @@ class TaskOut(BaseModel):
     action_spaces: list[str]
     image: str
     prompt: str
+    tools: list[dict[str, str]] | None = None  # Virtual Tools: [{name, shape}], the first the default
+    default_tool: str | None = None  # the tool a route uses when an item names none
 
 
 class PromptOut(BaseModel):
@@ -167,6 +169,7 @@ class PromptOut(BaseModel):
     prompt: str
     image: str
     image_url: str
+    tool: str | None = None  # Virtual Tools: the tool whose shape the prompt describes
 
 
 class HealthOut(BaseModel):

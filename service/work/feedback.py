@@ -33,6 +33,8 @@ def run_feedback(job: FeedbackJob) -> Done | ItemError:
         turns.append(scored)
         rollouts, hits = rollouts + scored.rollouts, hits + scored.cache_hits
     last = job.attempts[-1]
+    from service.action_space import other_space_hint
+
     value: dict[str, Any] = {"env": job.env, "task_id": job.task_id, "turn": len(job.attempts),
                              "reward": None, "episode": None}
     if last.reward is not None:
@@ -50,9 +52,12 @@ def run_feedback(job: FeedbackJob) -> Done | ItemError:
                      frames=[], outcome=None, status=None)
         return Done(value, rollouts=rollouts, cache_hits=hits)
     replay = env.replay(job.task_id, action, space, tool)
-    said = feedback(replay)
+    said = feedback(replay, space)
     outcome = replay.outcome.to_dict()
     outcome["status"] = outcome["action_status"]  # as /simulate answers it
+    outcome["action_space"] = space
+    if outcome["invalid_reason"] == "out_of_range":
+        outcome["action_space_hint"] = other_space_hint(job.env, space, action)
     value.update(text=said.text, outcome=outcome, status=outcome["action_status"], frames=[
         {"name": key.name, "step": key.step, "png": base64.b64encode(key.png).decode("ascii")}
         for key in said.frames

@@ -134,10 +134,16 @@ def _outcome(env: Any, task_id: str, action: Any, action_space: str, tool: str |
 def _simulate(job: SimulateJob) -> Done:
     import sim
 
+    from service.action_space import other_space_hint
+
     env = sim.get(job.env)
-    outcome, hit = _outcome(env, job.task_id, job.action, job.action_space or env.action_spaces[0], job.tool)
+    space = job.action_space or env.action_spaces[0]
+    outcome, hit = _outcome(env, job.task_id, job.action, space, job.tool)
     value = outcome.to_dict()
     value["status"] = value["action_status"]
+    value["action_space"] = space  # the space the action was read in (the default when none was given)
+    if outcome.invalid_reason == "out_of_range":
+        value["action_space_hint"] = other_space_hint(job.env, space, job.action)
     return Done(value, rollouts=0 if hit else 1, cache_hits=int(hit))
 
 
@@ -165,6 +171,7 @@ def reward_value(job: RewardJob, scored: Scored) -> dict[str, Any]:
     value["invalid_reason"] = scored.outcome.invalid_reason
     value["expert"] = job.expert.name
     value["expert_split"] = job.expert.split
+    value["action_space"] = "pixel"  # a completion's <action> is the prompt's [x, y, r] in image pixels
     return value
 
 

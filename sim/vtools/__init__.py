@@ -12,7 +12,7 @@ from sim.outcome import Outcome
 from sim.replay import Replay
 from sim.scene import Scene
 from sim.vtools.levels import SPLITS, TOOL_NAMES, level, task_ids
-from sim.vtools.prompt import prompt_text
+from sim.vtools.prompt import describe_tool, prompt_text
 from sim.vtools.rollout import ACTION_SPACES, ENGINES, make_engine, outcome_of, read_action, run, simulate
 from sim.vtools.scenes import scene as level_scene
 from sim.vtools.tools import tool_body
@@ -83,6 +83,12 @@ class VToolsEnvironment:
         """The rollout as an animated GIF (the initial scene with the tool when it is INVALID)."""
         replay = self.replay(task_id, action, action_space, tool)
         return render.gif(replay.scene, replay.action_body, replay.frames)
+
+    def tools(self, task_id: str) -> dict[str, str]:
+        """The level's tools, in order, each with its shape as the prompt describes it (the first is the
+        default of every route that takes a `tool`)."""
+        lv = level(task_id)
+        return {name: describe_tool(lv.tools[name]) for name in TOOL_NAMES}
 
     def prompt(self, task_id: str, tool: str | None = None) -> str:
         """The appendix Virtual-Tool prompt with `<RED_OBJECT_SHAPE>` filled in for `tool`."""

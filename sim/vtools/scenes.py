@@ -165,6 +165,16 @@ def _colour(name: str, obj: dict, goal_objects: set[str], region: str) -> Color:
     return Color.GRAY if dynamic else Color.BLACK
 
 
+def _description(lv: Level, bodies: list[Body], rule: GoalRule) -> str:
+    """The goal in the scene's own (remapped) colours, as the image and the prompt name the objects; the
+    game's text, in the game's colours, after it ("Get the red ball into the green goal" is the GREEN BALL
+    into the BLUE JAR here)."""
+    movers = " and ".join(dict.fromkeys(f"[{bodies[i].name}]" for i in rule.objects))
+    verb = "to touch" if rule.kind == "touch" else "into"
+    goal = f"Get {movers} {verb} the [{bodies[rule.region].name}]"
+    return f"{goal}. (The game's own text, in its original colours: {lv.text!r}.)" if lv.text else f"{goal}."
+
+
 def build_scene(lv: Level) -> Scene:
     """The initial Scene of a level: file objects in order (walls included), then block zones."""
     world = lv.world
@@ -192,7 +202,7 @@ def build_scene(lv: Level) -> Scene:
     return Scene(
         env="vtools", task_id=lv.name, width=WORLD_SIZE, height=WORLD_SIZE, bodies=tuple(bodies),
         goal=Goal(rule.objects[0], rule.region, "TOUCHING" if kind == "touch" else "IN"),
-        description=lv.text,
+        description=_description(lv, bodies, rule),
         extra={"physics": tuple(physics), "rule": rule, "gravity": float(world["gravity"]),
                # js_contexts.py addTool gives the tool no material: main.js takes the world defaults
                "tool_material": (float(world["defaults"]["friction"]), float(world["defaults"]["elasticity"]))},
