@@ -12,7 +12,7 @@ import time
 from pathlib import Path
 
 import pytest
-from conftest import ROOT, Server, free_port, start_server
+from conftest import ROOT, SERVER_PYTHON, Server, free_port, start_server
 
 SOLVES = "<action>[51, 39, 23]</action>"  # the paper trace's action on 00006:166 (pixels): SOLVED
 MISSES = "<action>[200, 200, 5]</action>"
@@ -188,14 +188,14 @@ def test_a_missing_and_a_wrong_key_are_told_apart_and_stop_at_once(keyed: Server
 
 def test_serve_on_a_busy_port_fails_at_once_naming_the_address(server: Server) -> None:
     port = server.url.rsplit(":", 1)[1]
-    run = subprocess.run([sys.executable, "-m", "service.cli", "serve", "--port", port, "--workers", "1"],
+    run = subprocess.run([SERVER_PYTHON, "-m", "service.cli", "serve", "--port", port, "--workers", "1"],
                          cwd=ROOT, capture_output=True, text=True, timeout=RUN_S)
     assert run.returncode == 2
     assert f"127.0.0.1:{port}" in run.stderr and "in use" in run.stderr
 
 
 def vaora(*args: str) -> subprocess.CompletedProcess[str]:
-    return subprocess.run([sys.executable, "-m", "service.cli", *args], cwd=ROOT, capture_output=True, text=True,
+    return subprocess.run([SERVER_PYTHON, "-m", "service.cli", *args], cwd=ROOT, capture_output=True, text=True,
                           timeout=RUN_S)
 
 

@@ -33,7 +33,7 @@ def run_feedback(job: FeedbackJob) -> Done | ItemError:
         turns.append(scored)
         rollouts, hits = rollouts + scored.rollouts, hits + scored.cache_hits
     last = job.attempts[-1]
-    from service.action_space import other_space_hint
+    from service.action_space import other_space_hint, range_text
 
     value: dict[str, Any] = {"env": job.env, "task_id": job.task_id, "turn": len(job.attempts),
                              "reward": None, "episode": None}
@@ -47,8 +47,11 @@ def run_feedback(job: FeedbackJob) -> Done | ItemError:
         unplayable = None
     if len(turns) == len(job.attempts):  # every attempt is a completion: the episode has a reward
         value["episode"] = episode_reward([t.breakdown for t in turns], job.discount, job.preset).to_dict()
+    value["action_space"] = space  # the space the latest attempt's action was read in
     if unplayable is not None:
-        value.update(text=f"Your <action> could not be used ({unplayable}); nothing was simulated.",
+        allowed = range_text(job.env, space) if unplayable == "out_of_range" else None
+        why = f"{unplayable}: outside the allowed range of the {space} action space ({allowed})" if allowed else unplayable
+        value.update(text=f"Your <action> could not be used ({why}); nothing was simulated.",
                      frames=[], outcome=None, status=None)
         return Done(value, rollouts=rollouts, cache_hits=hits)
     replay = env.replay(job.task_id, action, space, tool)

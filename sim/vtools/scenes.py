@@ -169,7 +169,7 @@ def _description(lv: Level, bodies: list[Body], rule: GoalRule) -> str:
     """The goal in the scene's own (remapped) colours, as the image and the prompt name the objects; the
     game's text, in the game's colours, after it ("Get the red ball into the green goal" is the GREEN BALL
     into the BLUE JAR here)."""
-    movers = " and ".join(dict.fromkeys(f"[{bodies[i].name}]" for i in rule.objects))
+    movers = " and ".join(dict.fromkeys(f"the [{bodies[i].name}]" for i in rule.objects))
     verb = "to touch" if rule.kind == "touch" else "into"
     goal = f"Get {movers} {verb} the [{bodies[rule.region].name}]"
     return f"{goal}. (The game's own text, in its original colours: {lv.text!r}.)" if lv.text else f"{goal}."
