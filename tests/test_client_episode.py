@@ -14,7 +14,7 @@ from pathlib import Path
 import httpx
 import pytest
 from vaora_client import AsyncClient, HTTPStatusError, ServiceUnavailableError
-from vaora_client._episode import EPISODE_KEYS, EpisodeSettings, FeedbackEpisode
+from vaora_client._episode import EPISODE_KEYS, FeedbackSettings, FeedbackEpisode
 from vaora_client._failures import ItemErrorLog
 from vaora_client.verl import task_of
 
@@ -44,7 +44,7 @@ def _run(url: str, texts: list[str], transport: httpx.AsyncBaseTransport | None 
     async def main():
         async with AsyncClient(url, transport=transport) as client:
             episode = FeedbackEpisode(client, "phyre", settings.pop("task_id", TASK),
-                                      EpisodeSettings(expert="sim", **settings), ItemErrorLog(LOG, "0.0"))
+                                      FeedbackSettings(expert="sim", **settings), ItemErrorLog(LOG, "0.0"))
             turns = []
             for text in texts:
                 if episode.done:
@@ -87,7 +87,7 @@ def test_a_solve_ends_the_episode_and_k_1_is_the_single_turn_reward(server) -> N
 
     async def again() -> None:
         async with AsyncClient(server.url) as client:
-            ep = FeedbackEpisode(client, "phyre", TASK, EpisodeSettings(max_attempts=1, expert="sim"),
+            ep = FeedbackEpisode(client, "phyre", TASK, FeedbackSettings(max_attempts=1, expert="sim"),
                                  ItemErrorLog(LOG, "0.0"))
             await ep.attempt(MISS)
             await ep.attempt(MISS)
@@ -110,7 +110,7 @@ def test_a_refused_episode_scores_zero_with_the_reason(server) -> None:
 
     async def main():
         async with AsyncClient(server.url) as client:
-            episode = FeedbackEpisode(client, "phyre", "99999:999", EpisodeSettings(expert="sim"), log)
+            episode = FeedbackEpisode(client, "phyre", "99999:999", FeedbackSettings(expert="sim"), log)
             return episode, await episode.attempt(MISS)
 
     episode, turn = asyncio.run(main())
@@ -139,7 +139,7 @@ def test_an_outage_raises_or_scores_zero(monkeypatch: pytest.MonkeyPatch) -> Non
                                  {"max_attempts": 2.0}, {"on_error": "ignore"}])
 def test_settings_are_checked(bad: dict) -> None:
     with pytest.raises(ValueError):
-        EpisodeSettings(**bad)
+        FeedbackSettings(**bad)
 
 
 def test_task_of_reads_the_row_as_the_single_turn_adapter() -> None:

@@ -130,6 +130,9 @@ def test_resume_on_the_cluster_keeps_the_done_lines(cluster, files: dict[str, Pa
     lines = local.splitlines(keepends=True)
     out = files["folder"] / "reward-resumed.jsonl"
     out.write_bytes(b"".join(lines[:37]) + lines[37][:20])  # a run stopped while writing line 38
+    # its record of the input and settings, which --resume checks: the local run's, the same run
+    sidecar = files["folder"] / "reward-local.jsonl.run.json"
+    (files["folder"] / "reward-resumed.jsonl.run.json").write_bytes(sidecar.read_bytes())
     run = _vaora(
         "reward",
         "--input",

@@ -132,6 +132,8 @@ def test_local_resume_gives_the_whole_run(tmp_path: Path) -> None:
     subprocess.run([*base, "--output", str(full)], cwd=ROOT, check=True, timeout=120)
     lines = full.read_bytes().splitlines(keepends=True)
     part.write_bytes(b"".join(lines[:4]) + lines[4][:10])
+    # the record --resume checks (input bytes and settings): the full run's, the same run
+    (tmp_path / "part.jsonl.run.json").write_bytes((tmp_path / "full.jsonl.run.json").read_bytes())
     run = subprocess.run(
         [*base, "--output", str(part), "--resume"], cwd=ROOT, capture_output=True, text=True, timeout=120
     )

@@ -24,10 +24,10 @@ from ._config import (
     RetryPolicy,
     Timeout,
     api_key_from_env,
-    URL_ENV_VAR,
     url_from_env,
 )
-from .errors import ConnectError, ItemError, RequestContext, TimeoutError, TransportError
+from ._failures import retry_reason, transport_error
+from .errors import ItemError, RequestContext, TransportError
 from .models import (
     DQNResult,
     Feedback,
@@ -178,33 +178,13 @@ class BaseClient:
         delay = delay if remaining is None else min(delay, remaining - MIN_ATTEMPT_S)
         log.warning(
             "%s %s: %s; retrying in %.1f s (attempt %d, %.0f s into a %s budget)",
-            call.method, call.path, _reason(response, error), delay, attempts.count + 1, attempts.elapsed(),
+            call.method, call.path, retry_reason(response, error), delay, attempts.count + 1, attempts.elapsed(),
             "no" if budget is None else f"{budget:.0f} s",
         )
         return delay
 
     def _transport_error(self, call: Call, attempts: Attempts, error: BaseException | None) -> TransportError:
-        context = self._context(call, attempts)
-        if isinstance(error, httpx.ConnectTimeout) and not self.reached:
-            exc: TransportError = TimeoutError(
-                f"cannot reach {str(self.base_url).rstrip('/')}: no connection within the connect timeout; is `vaora serve` "
-                f"running there? Check --url / ${URL_ENV_VAR}",
-                context=context,
-            )
-        elif isinstance(error, httpx.TimeoutException):
-            exc = TimeoutError(f"timed out: {error!r}", context=context)
-        elif isinstance(error, httpx.ConnectError) and not self.reached:
-            exc = ConnectError(
-                f"cannot reach {str(self.base_url).rstrip('/')}: is `vaora serve` running? Check --url / ${URL_ENV_VAR} "
-                f"(connection failed: {error})",
-                context=context,
-            )
-        elif isinstance(error, httpx.NetworkError | httpx.RemoteProtocolError):
-            exc = ConnectError(f"connection failed: {error!r}", context=context)
-        else:
-            exc = TransportError(f"transport failed: {error!r}", context=context)
-        exc.__cause__ = error
-        return exc
+        return transport_error(error, self._context(call, attempts), str(self.base_url), reached=self.reached)
 
     # -- answers --------------------------------------------------------------------------------
 
@@ -389,17 +369,6 @@ class BaseClient:
     def _op_probe(self, path: str, timeout: TimeoutArg) -> Op[Readiness]:
         call = Call("GET", path, self.new_request_id(), timeout, retry=NO_RETRY)
         return self._raw_op(call, _decode.readiness)
-
-
-def _reason(response: httpx.Response | None, error: BaseException | None) -> str:
-    """Why an attempt is retried, for the log: the status and the service's error code, or the error."""
-    if response is not None:
-        try:
-            code = response.json().get("error", {}).get("code")
-        except (ValueError, AttributeError):
-            code = None
-        return f"{response.status_code}" + (f" {code}" if code else "")
-    return f"{type(error).__name__}: {error}"
 
 
 def _quote(segment: str) -> str:

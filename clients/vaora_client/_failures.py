@@ -6,18 +6,61 @@ import logging
 import threading
 from collections import Counter
 
-from ._config import RETRY_TOTAL_ENV_VAR
+import httpx
+
+from ._config import RETRY_TOTAL_ENV_VAR, URL_ENV_VAR
 from .errors import (
+    ConnectError,
     ItemError,
     RateLimitedError,
+    RequestContext,
     ServerError,
     ServiceUnavailableError,
+    TimeoutError,
     TransportError,
     VaoraError,
 )
 
 # Failures that say nothing about the request, only that the service is not answering (after retries).
 OUTAGES = (TransportError, ServerError, RateLimitedError)
+
+
+def transport_error(
+    error: BaseException | None, context: RequestContext, url: str, *, reached: bool
+) -> TransportError:
+    """The client's error for a request that got no answer; one the service never answered names the URL."""
+    url = url.rstrip("/")
+    exc: TransportError
+    if isinstance(error, httpx.ConnectTimeout) and not reached:
+        exc = TimeoutError(
+            f"cannot reach {url}: no connection within the connect timeout; is `vaora serve` running there? "
+            f"Check --url / ${URL_ENV_VAR}",
+            context=context,
+        )
+    elif isinstance(error, httpx.TimeoutException):
+        exc = TimeoutError(f"timed out: {error!r}", context=context)
+    elif isinstance(error, httpx.ConnectError) and not reached:
+        exc = ConnectError(
+            f"cannot reach {url}: is `vaora serve` running? Check --url / ${URL_ENV_VAR} (connection failed: {error})",
+            context=context,
+        )
+    elif isinstance(error, httpx.NetworkError | httpx.RemoteProtocolError):
+        exc = ConnectError(f"connection failed: {error!r}", context=context)
+    else:
+        exc = TransportError(f"transport failed: {error!r}", context=context)
+    exc.__cause__ = error
+    return exc
+
+
+def retry_reason(response: httpx.Response | None, error: BaseException | None) -> str:
+    """Why an attempt is retried, for the log: the status and the service's error code, or the error."""
+    if response is not None:
+        try:
+            code = response.json().get("error", {}).get("code")
+        except (ValueError, AttributeError):
+            code = None
+        return f"{response.status_code}" + (f" {code}" if code else "")
+    return f"{type(error).__name__}: {error}"
 
 
 def is_outage(error: VaoraError) -> bool:

@@ -12,12 +12,12 @@ import asyncio
 import base64
 import io
 import logging
-import operator
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from functools import partial
 from typing import Any
 
+from ._episode import MAX_ATTEMPTS, EpisodeState, check_attempts, episode_refused
 from ._failures import ItemErrorLog, is_outage, outage
 from .errors import HTTPStatusError, ItemError, MissingExtraError, VaoraError
 from .models import Feedback
@@ -27,13 +27,13 @@ __all__ = [
     "EPISODE_COMPONENTS",
     "EpisodeSettings",
     "ITEM_ERRORS",
+    "MAX_ATTEMPTS",
     "VaoraEpisode",
     "VaoraEpisodeReward",
     "episode_factory",
     "episode_reward_funcs",
 ]
 
-MAX_TURNS = 16  # attempts per episode the service takes (docs/api.md, POST /feedback)
 DEFAULT_TURNS = 3  # K when the row has no turns column: the paper's middle Pass@k (k in {1, 3, 5})
 EPISODE_COMPONENTS = ("gated", "grounding", "score")  # the fields of `/feedback`'s `episode`
 GUIDE = (
@@ -52,7 +52,7 @@ class EpisodeSettings:
     Args:
         service: URL, expert, reward preset, timeouts, column names and outage policy, as for the
             single-turn reward functions (`vaora_client.trl.ServiceSettings`).
-        turns: K, the attempts an episode may use, when the row has no `turns_column` (1..16).
+        turns: K, the attempts an episode may use, when the row has no `turns_column` (1..MAX_ATTEMPTS).
         turns_column: Dataset column with each row's K.
         discount: The episode reward's factor per extra attempt; the service default (0.8) when None.
         frames: Give the policy the key frames (PNG) with the text, as TRL's multimodal tool answer
@@ -72,13 +72,7 @@ class EpisodeSettings:
 
 
 def _check_turns(value: Any, name: str) -> int:
-    try:
-        turns = operator.index(value)
-    except TypeError:
-        raise ValueError(f"{name} must be a whole number of attempts, got {value!r}") from None
-    if isinstance(value, bool) or not 1 <= turns <= MAX_TURNS:
-        raise ValueError(f"{name} must be 1..{MAX_TURNS} attempts (the service's limit), got {value!r}")
-    return turns
+    return check_attempts(value, name)  # K: 1..MAX_ATTEMPTS, the one limit of /feedback
 
 
 class VaoraEpisode:
@@ -95,9 +89,7 @@ class VaoraEpisode:
         self.settings = settings or EpisodeSettings()
         self._env = self._task_id = ""
         self._turns = self.settings.turns
-        self._attempts: list[dict[str, Any]] = []
-        self._feedbacks: list[Feedback] = []
-        self._failure: VaoraError | None = None
+        self._state = EpisodeState(self._turns)  # the one episode state machine (vaora_client._episode)
 
     def reset(self, **row: Any) -> str | None:
         """Start an episode from a dataset row: its task id, env and K columns (others are ignored).
@@ -112,7 +104,7 @@ class VaoraEpisode:
         turns = row.get(self.settings.turns_column)
         self._turns = self.settings.turns if turns is None else _check_turns(turns, self.settings.turns_column)
         self._env, self._task_id = str(row.get(service.env_column) or service.default_env), str(task_id)
-        self._attempts, self._feedbacks, self._failure = [], [], None
+        self._state = EpisodeState(self._turns)
         return GUIDE.format(turns=self._turns) if self.settings.guide else None
 
     async def attempt(self, answer: str) -> str | list[dict[str, Any]]:
@@ -142,35 +134,34 @@ class VaoraEpisode:
     @property
     def attempts(self) -> tuple[Mapping[str, Any], ...]:
         """The attempts sent so far (`{"completion": text}`), first first."""
-        return tuple(self._attempts)
+        return tuple(self._state.attempts)
 
     @property
     def feedbacks(self) -> tuple[Feedback, ...]:
         """The service's answer to each attempt, in order."""
-        return tuple(self._feedbacks)
+        return tuple(self._state.answers)
 
     @property
     def over(self) -> bool:
         """True once an attempt solved the task, K attempts were made, or the service failed."""
-        solved = bool(self._feedbacks) and self._feedbacks[-1].status == "SOLVED"
-        return solved or len(self._attempts) >= self._turns or self._failure is not None
+        return self._state.over
 
     @property
     def episode(self) -> Mapping[str, Any] | None:
         """The episode reward of the attempts so far (`gated`, `grounding`, `score`, `ended_at`, ...)."""
-        return self._feedbacks[-1].episode if self._feedbacks and self._failure is None else None
+        return self._state.episode
 
     def _play(self, answer: Any) -> str | list[dict[str, Any]]:
         if self.over:
             return "The episode is over; this attempt is not scored."
         # A model may pass a number or an object; the service scores whatever text it is (format_ok false).
-        attempt = {"completion": answer if isinstance(answer, str) else str(answer)}
+        attempts = self._state.send({"completion": answer if isinstance(answer, str) else str(answer)})
         service = self.settings.service
         try:
             feedback = _client(service).feedback(
                 self._env,
                 self._task_id,
-                [*self._attempts, attempt],
+                attempts,
                 expert=service.expert,
                 expert_split=service.expert_split,
                 reward=service.reward,
@@ -180,14 +171,13 @@ class VaoraEpisode:
         except VaoraError as exc:
             # TRL turns a tool's exception into a message to the policy and goes on, so the failure is
             # kept here and the reward function acts on it (raise, or leave the episode out).
-            self._failure = exc
+            self._state.failed(exc)
             if is_outage(exc):
                 return "The reward service did not answer; this attempt was not scored."
-            if _episode_refused(exc):
+            if episode_refused(exc):
                 ITEM_ERRORS.record(_as_item_error(exc))
             return f"The reward service refused this attempt: {exc.message}"
-        self._attempts.append(attempt)
-        self._feedbacks.append(feedback)
+        self._state.answered(feedback)
         return _answer(feedback) if self.settings.frames else feedback.text
 
     def _reward(self, completion: Any) -> Mapping[str, Any] | None:
@@ -197,9 +187,9 @@ class VaoraEpisode:
             ServiceUnavailableError: The service did not answer (unless `on_error=None`: then None).
             VaoraError: The service refused a setting (expert, preset, ...), which every episode shares.
         """
-        if not self._attempts and self._failure is None:
+        if not self._state.attempts and self._state.failure is None:
             self._play(_assistant_text(completion))
-        failure = self._failure
+        failure = self._state.failure
         if failure is None:
             return self.episode
         if is_outage(failure):
@@ -207,15 +197,9 @@ class VaoraEpisode:
                 raise outage(failure, 1, "leave such episodes out with on_error=None") from failure
             OUTAGES.record(ItemError(failure.message, index=0, code="unavailable", context=failure.context))
             return None
-        if not _episode_refused(failure):
+        if not episode_refused(failure):
             raise failure
         return None
-
-
-def _episode_refused(exc: VaoraError) -> bool:
-    """True when the service refused this episode's own data (its task, an attempt), not a shared setting."""
-    where = exc.field if isinstance(exc, HTTPStatusError | ItemError) else None
-    return where is not None and (where in ("task_id", "env") or where.startswith("attempts"))
 
 
 def _as_item_error(exc: VaoraError) -> ItemError:

@@ -25,7 +25,7 @@ from verl.experimental.agent_loop.agent_loop import AgentLoopOutput
 from verl.experimental.agent_loop.tool_agent_loop import AgentData, AgentState, ToolAgentLoop
 
 from ._config import RetryPolicy, Timeout, url_from_env
-from ._episode import EPISODE_KEYS, MAX_ATTEMPTS, EpisodeSettings, FeedbackEpisode
+from ._episode import EPISODE_KEYS, MAX_ATTEMPTS, FeedbackEpisode, FeedbackSettings
 from ._failures import ItemErrorLog
 from .client import AsyncClient
 from .verl import task_of
@@ -91,7 +91,7 @@ class VaoraFeedbackAgentLoop(ToolAgentLoop):
         **kwargs: Any,
     ) -> None:
         super().__init__(*args, **kwargs)
-        self.settings = EpisodeSettings(max_attempts, expert, expert_split, reward, discount, on_error)
+        self.settings = FeedbackSettings(max_attempts, expert, expert_split, reward, discount, on_error)
         self.url = url_from_env(url)
         self.timeout_s = timeout_s
 

@@ -1,0 +1,49 @@
+"""docs/api.md against the code: its settings table is `Settings` (names and defaults), and no curl in the
+docs needs curl 7.82 (`--json`; Ubuntu 22.04 ships 7.81)."""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+from service.settings import Settings
+
+ROOT = Path(__file__).resolve().parents[1]
+ROW = re.compile(r"^\| `VAORA_([A-Z0-9_]+)` \| ([^|]+) \|", re.MULTILINE)
+FACTORY_DEFAULTS = {"workers": "cores"}  # defaults computed where the server starts, said in words
+
+
+def _documented() -> dict[str, str]:
+    text = (ROOT / "docs" / "api.md").read_text()
+    section = text[text.index("## Settings\n"):]
+    section = section[: section.index("\n## ", 1)]
+    return {name.lower(): cell.strip().strip("`") for name, cell in ROW.findall(section)}
+
+
+def _shown(value: object) -> str:
+    """A default as the table writes it: JSON-ish words for booleans and the empty string."""
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if value == "":
+        return "empty"
+    return str(value)
+
+
+def test_the_settings_table_is_settings() -> None:
+    documented = _documented()
+    fields = Settings.model_fields
+    assert set(documented) == set(fields), (
+        f"missing from docs/api.md: {sorted(set(fields) - set(documented))}; "
+        f"not settings: {sorted(set(documented) - set(fields))}"
+    )
+    for name, info in fields.items():
+        want = FACTORY_DEFAULTS.get(name) if info.default_factory else _shown(info.default)
+        assert documented[name] == want, f"VAORA_{name.upper()}: docs say {documented[name]!r}, Settings {want!r}"
+
+
+def test_no_doc_curl_needs_curl_7_82() -> None:
+    docs = [ROOT / "README.md", ROOT / "clients" / "README.md", *sorted((ROOT / "docs").glob("*.md"))]
+    for path in docs:
+        for number, line in enumerate(path.read_text().splitlines(), start=1):
+            if "curl " in line:
+                assert "--json" not in line, f"{path.name}:{number}: use -H 'Content-Type: application/json' -d"
