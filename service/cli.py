@@ -34,6 +34,11 @@ def main(argv: list[str] | None = None) -> int:
     except RayUnavailableError as exc:  # --ray without the extra, or no cluster there
         print(f"vaora: {exc}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:  # Ctrl-C: one line, not a traceback; a batch's complete lines are kept
+        resumable = args.command in ("reward", "simulate")
+        kept = " (the complete lines written so far are kept: rerun with --resume to continue)" if resumable else ""
+        print(f"\nvaora {args.command}: interrupted{kept}", file=sys.stderr)
+        return 130
 
 
 if __name__ == "__main__":

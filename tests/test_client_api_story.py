@@ -78,7 +78,7 @@ def test_dataset_writes_a_row_per_vtools_tool(server: Server, tmp_path: Path) ->
     assert [r["extra_info"]["tool"] for r in rows] == ["obj1", "obj2", "obj3"]
     assert len({r["prompt"][0]["content"] for r in rows}) == 3  # each prompt describes its own tool
     text = rows[0]["prompt"][0]["content"]
-    assert text.count("<image>") == 1 and "<image>" in text and not text.startswith("<image>")
+    assert text.count("<image>") == 1 and "This is the input scene: <image>" in text  # where the prompt has it
     again = subprocess.run(
         [sys.executable, "-m", "vaora_client.cli", "dataset", "--url", server.url, "--env", "vtools",
          "--split", "original", "--limit", "1", "--format", "verl", "--out", str(tmp_path)],

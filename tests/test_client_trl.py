@@ -28,7 +28,7 @@ def test_module_level_callables_have_fixed_names_and_pickle() -> None:
         clone = pickle.loads(pickle.dumps(fn))
         assert clone.__name__ == fn.__name__ == f"vaora_{component}" and clone.settings == fn.settings
     with pytest.raises(ValueError, match="unknown component"):
-        vtrl.VaoraReward("nope")
+        vtrl.ServiceReward("nope")
 
 
 def test_components_share_one_batched_request_per_step() -> None:
@@ -70,7 +70,7 @@ def _dead_url() -> str:
 
 def test_service_down_raises_the_typed_outage_error(monkeypatch: pytest.MonkeyPatch) -> None:
     monkeypatch.setenv("VAORA_RETRY_TOTAL_S", "1")
-    fn = vtrl.VaoraReward("gated", vtrl.ServiceSettings(url=_dead_url(), timeout_s=1.0))
+    fn = vtrl.ServiceReward("gated", vtrl.ServiceSettings(url=_dead_url(), timeout_s=1.0))
     with pytest.raises(ServiceUnavailableError, match="on_error=None") as info:
         fn(prompts=PROMPTS, completions=TEXTS, task_id=TASKS)
     assert info.value.items == 4 and info.value.context.attempts > 1
@@ -78,14 +78,14 @@ def test_service_down_raises_the_typed_outage_error(monkeypatch: pytest.MonkeyPa
 
 def test_service_down_with_on_error_none_masks_the_step(monkeypatch: pytest.MonkeyPatch) -> None:
     monkeypatch.setenv("VAORA_RETRY_TOTAL_S", "0.5")
-    fn = vtrl.VaoraReward("gated", vtrl.ServiceSettings(url=_dead_url(), timeout_s=1.0, on_error=None))
+    fn = vtrl.ServiceReward("gated", vtrl.ServiceSettings(url=_dead_url(), timeout_s=1.0, on_error=None))
     assert fn(prompts=PROMPTS, completions=TEXTS, task_id=TASKS) == [None] * 4
 
 
 def test_item_errors_are_counted_and_warned_once(caplog: pytest.LogCaptureFixture) -> None:
     vtrl.ITEM_ERRORS.reset()
     with StubService() as server, caplog.at_level("WARNING", logger="vaora_client.trl"):
-        fn = vtrl.VaoraReward("score", vtrl.ServiceSettings(url=server.url, reward="eg"))
+        fn = vtrl.ServiceReward("score", vtrl.ServiceSettings(url=server.url, reward="eg"))
         out = fn(prompts=PROMPTS * 2, completions=TEXTS * 2, task_id=TASKS * 2)
         sent = server.attempts("/reward")[0].body["items"]
     assert [v is None for v in out] == [False, False, True, False] * 2

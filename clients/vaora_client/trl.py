@@ -20,8 +20,8 @@ from .models import COMPONENTS, RewardBreakdown, RewardItem
 
 __all__ = [
     "ITEM_ERRORS",
+    "ServiceReward",
     "ServiceSettings",
-    "VaoraReward",
     "reward_funcs",
     "vaora_collision",
     "vaora_format_ok",
@@ -141,8 +141,9 @@ def _score_step(settings: ServiceSettings, items: list[RewardItem]) -> list[Rewa
     return scored
 
 
-class VaoraReward:
-    """A GRPOTrainer reward function for one component of the VAORA breakdown.
+class ServiceReward:
+    """A GRPOTrainer reward function for one component of the VAORA breakdown, scored by the service
+    (not `service.vaora.VaoraReward`, which scores in-process).
 
     `reward(prompts, completions, task_id=[...], env=[...], **columns)` returns one float per
     completion, or None where the service failed for it (TRL turns None into NaN and leaves the sample
@@ -161,7 +162,7 @@ class VaoraReward:
         self.__name__ = f"vaora_{component}"
 
     def __repr__(self) -> str:
-        return f"VaoraReward({self.component!r}, {self.settings!r})"
+        return f"ServiceReward({self.component!r}, {self.settings!r})"
 
     def __call__(
         self, prompts: Sequence[Any], completions: Sequence[Any], **columns: Any
@@ -195,7 +196,7 @@ class VaoraReward:
         return [None if r is None else r.component(self.component) for r in scored]
 
 
-def reward_funcs(components: Sequence[str] = ("gated", "grounding"), **settings: Any) -> list[VaoraReward]:
+def reward_funcs(components: Sequence[str] = ("gated", "grounding"), **settings: Any) -> list[ServiceReward]:
     """Reward functions for `GRPOTrainer(reward_funcs=...)`, one per component, sharing one call per step.
 
     Args:
@@ -203,14 +204,14 @@ def reward_funcs(components: Sequence[str] = ("gated", "grounding"), **settings:
         **settings: `ServiceSettings` fields (url, expert, timeout_s, ...).
     """
     shared = ServiceSettings(**settings)
-    return [VaoraReward(component, shared) for component in components]
+    return [ServiceReward(component, shared) for component in components]
 
 
-vaora_gated = VaoraReward("gated")
-vaora_grounding = VaoraReward("grounding")
-vaora_placement = VaoraReward("placement")
-vaora_collision = VaoraReward("collision")
-vaora_p_success = VaoraReward("p_success")
-vaora_success = VaoraReward("success")
-vaora_format_ok = VaoraReward("format_ok")
-vaora_score = VaoraReward("score")
+vaora_gated = ServiceReward("gated")
+vaora_grounding = ServiceReward("grounding")
+vaora_placement = ServiceReward("placement")
+vaora_collision = ServiceReward("collision")
+vaora_p_success = ServiceReward("p_success")
+vaora_success = ServiceReward("success")
+vaora_format_ok = ServiceReward("format_ok")
+vaora_score = ServiceReward("score")
