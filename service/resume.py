@@ -62,7 +62,8 @@ def differences(old: Mapping[str, Any], new: Mapping[str, Any]) -> list[str]:
     settings_was, settings_now = old.get("settings") or {}, new["settings"]
     for name in sorted(set(settings_was) | set(settings_now)):
         if settings_was.get(name) != settings_now.get(name):
-            out.append(f"{name}: it was made with {settings_was.get(name)!r}, this run has {settings_now.get(name)!r}")
+            before, after = settings_was.get(name), settings_now.get(name)
+            out.append(f"{name}: it was made with {before!r}, this run has {after!r}")
     return out
 
 

@@ -213,7 +213,8 @@ def test_vaora_reward_resumes_safely_with_the_same_words(tmp_path: Path) -> None
     full = target.read_text()
     out = read_lines(target)
     assert out[1]["error"]["line"] == 2 and out[2]["error"]["line"] == 3 and out[2]["id"] == 3
-    assert "(invalid_json 1, unknown_field 1)" in first.stderr or "(unknown_field 1, invalid_json 1)" in first.stderr
+    assert "2 with errors (" in first.stderr
+    assert "invalid_json 1" in first.stderr and "unknown_field 1" in first.stderr  # counted by code
 
     again = vaora(*base, "--expert", "sim")
     assert again.returncode == 2 and "--resume" in again.stderr and "--overwrite" in again.stderr

@@ -3,6 +3,7 @@ docs needs curl 7.82 (`--json`; Ubuntu 22.04 ships 7.81)."""
 
 from __future__ import annotations
 
+import os
 import re
 from pathlib import Path
 
@@ -21,7 +22,10 @@ def _documented() -> dict[str, str]:
 
 
 def _shown(value: object) -> str:
-    """A default as the table writes it: JSON-ish words for booleans and the empty string."""
+    """A default as the table writes it: JSON-ish words for booleans and the empty string, a path relative
+    to the checkout (never a machine's absolute path)."""
+    if isinstance(value, Path):
+        return os.path.relpath(value, ROOT)
     if isinstance(value, bool):
         return "true" if value else "false"
     if value == "":
@@ -47,3 +51,29 @@ def test_no_doc_curl_needs_curl_7_82() -> None:
         for number, line in enumerate(path.read_text().splitlines(), start=1):
             if "curl " in line:
                 assert "--json" not in line, f"{path.name}:{number}: use -H 'Content-Type: application/json' -d"
+
+
+def test_the_client_and_the_service_refuse_a_resume_in_the_same_words(tmp_path: Path) -> None:
+    """`vaora-client score` and `vaora reward` share the sidecar format and its words (two packages: the
+    client installs without the server)."""
+    import pytest
+    from service import resume as service_resume
+    from vaora_client import resume as client_resume
+
+    source = tmp_path / "in.jsonl"
+    source.write_text('{"task_id": "00006:166", "completion": "x"}\n')
+    old = client_resume.RunRecord("vaora reward", source, {"expert": "sim"}).to_json()
+    assert old == service_resume.run_record("vaora reward", source, {"expert": "sim"})  # one format
+    source.write_text('{"task_id": "00006:167", "completion": "x"}\n')
+    new = service_resume.run_record("vaora reward", source, {"expert": "none"})
+    words = client_resume.differences(old, new)
+    assert words == service_resume.differences(old, new) and len(words) == 2
+    assert words[1] == "expert: it was made with 'sim', this run has 'none'"
+    output = tmp_path / "out.jsonl"
+    output.write_text('{"a": 1}\n')
+    messages = []
+    for module in (client_resume, service_resume):
+        with pytest.raises(ValueError) as refused:
+            module.check_flags(output, resume=False, overwrite=False)
+        messages.append(str(refused.value))
+    assert messages[0] == messages[1] and "--resume" in messages[0] and "--overwrite" in messages[0]

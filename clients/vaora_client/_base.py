@@ -163,7 +163,8 @@ class BaseClient:
         if hint is not None:
             delay = max(delay, hint)
         budget = policy.total
-        if not self.reached and isinstance(error, httpx.ConnectError | httpx.ConnectTimeout) and policy.first_contact is not None:
+        never_answered = not self.reached and isinstance(error, httpx.ConnectError | httpx.ConnectTimeout)
+        if never_answered and policy.first_contact is not None:
             budget = policy.first_contact if budget is None else min(budget, policy.first_contact)
         remaining = None if budget is None else budget - attempts.elapsed()
         # The budget is used to its end: the last wait is cut short so one more attempt lands at the

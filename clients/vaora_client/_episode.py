@@ -240,7 +240,8 @@ class FeedbackEpisode:
                 raise outage(exc, 1, "end such episodes with 0.0 with on_error: zero") from exc
             self.error = f"{type(exc).__name__}: {exc.message}"
         elif episode_refused(exc):
-            self.error = f"HTTPStatusError[{getattr(exc, 'code', None) or getattr(exc, 'status_code', '')}]: {exc.message}"
+            code = getattr(exc, "code", None) or getattr(exc, "status_code", "")
+            self.error = f"HTTPStatusError[{code}]: {exc.message}"
             self._errors.record(ItemError(exc.message, index=0, code=getattr(exc, "code", None),
                                           field=getattr(exc, "field", None)))
         else:

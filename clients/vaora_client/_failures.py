@@ -41,7 +41,8 @@ def transport_error(
         exc = TimeoutError(f"timed out: {error!r}", context=context)
     elif isinstance(error, httpx.ConnectError) and not reached:
         exc = ConnectError(
-            f"cannot reach {url}: is `vaora serve` running? Check --url / ${URL_ENV_VAR} (connection failed: {error})",
+            f"cannot reach {url}: is `vaora serve` running? Check --url / ${URL_ENV_VAR} "
+            f"(connection failed: {error})",
             context=context,
         )
     elif isinstance(error, httpx.NetworkError | httpx.RemoteProtocolError):

@@ -50,7 +50,8 @@ def run_feedback(job: FeedbackJob) -> Done | ItemError:
     value["action_space"] = space  # the space the latest attempt's action was read in
     if unplayable is not None:
         allowed = range_text(job.env, space) if unplayable == "out_of_range" else None
-        why = f"{unplayable}: outside the allowed range of the {space} action space ({allowed})" if allowed else unplayable
+        why = unplayable if not allowed else (
+            f"{unplayable}: outside the allowed range of the {space} action space ({allowed})")
         value.update(text=f"Your <action> could not be used ({why}); nothing was simulated.",
                      frames=[], outcome=None, status=None)
         return Done(value, rollouts=rollouts, cache_hits=hits)
