@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from service.action_space import range_text
+from sim.action_spaces import range_text
 from sim import render
 from sim.coords import ImageFrame
 from sim.labels import scene_label

@@ -33,7 +33,7 @@ def run_feedback(job: FeedbackJob) -> Done | ItemError:
         turns.append(scored)
         rollouts, hits = rollouts + scored.rollouts, hits + scored.cache_hits
     last = job.attempts[-1]
-    from service.action_space import other_space_hint, range_text
+    from sim.action_spaces import other_space_hint, range_text
 
     value: dict[str, Any] = {"env": job.env, "task_id": job.task_id, "turn": len(job.attempts),
                              "reward": None, "episode": None}

@@ -134,7 +134,7 @@ def _outcome(env: Any, task_id: str, action: Any, action_space: str, tool: str |
 def _simulate(job: SimulateJob) -> Done:
     import sim
 
-    from service.action_space import other_space_hint
+    from sim.action_spaces import other_space_hint
 
     env = sim.get(job.env)
     space = job.action_space or env.action_spaces[0]
