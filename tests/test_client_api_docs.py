@@ -57,7 +57,7 @@ def test_the_client_and_the_service_refuse_a_resume_in_the_same_words(tmp_path: 
     """`vaora-client score` and `vaora reward` share the sidecar format and its words (two packages: the
     client installs without the server)."""
     import pytest
-    from service import resume as service_resume
+    from service.commands import resume as service_resume
     from vaora_client import resume as client_resume
 
     source = tmp_path / "in.jsonl"

@@ -23,7 +23,7 @@ PASSTHROUGH = "id"  # the one key a line may add to the item's: echoed, never re
 
 def line_job(line: str, model: type, to_job: Callable[[Any], Any]) -> Any:
     """One input line -> its job, or the ItemError of the line."""
-    from service.strict import validate
+    from service.http.strict import validate
 
     try:
         data = json.loads(line, parse_constant=lambda name: float("nan"))
@@ -85,7 +85,7 @@ def prepare_output(args: Any, command: str, result_settings: dict[str, Any]) -> 
     Raises:
         ResumeError: the output has lines and neither flag, or it was made by another input or settings.
     """
-    from service.resume import ResumeError, open_output, run_record
+    from service.commands.resume import ResumeError, open_output, run_record
 
     if args.output == "-":
         return 0
@@ -93,7 +93,7 @@ def prepare_output(args: Any, command: str, result_settings: dict[str, Any]) -> 
     if args.input == "-":
         if args.resume:
             raise ResumeError("--resume needs --input to be a file (stdin cannot be checked against the record)")
-        from service.resume import check_flags
+        from service.commands.resume import check_flags
 
         check_flags(output, resume=False, overwrite=args.overwrite)
         output.write_bytes(b"")
@@ -168,7 +168,7 @@ def _key(job: Any) -> tuple[str, str]:
 
 def _on_pool(settings: Any, lines: Iterable[str], make_job: Callable[[str], Any],
              emit: Callable[[str, Any], None], bar: Any, expert: bool) -> int:
-    from service.app import build_pool
+    from service.http.app import build_pool
 
     pool = build_pool(settings, expert=expert)
     pool.start()
@@ -189,9 +189,9 @@ def _on_pool(settings: Any, lines: Iterable[str], make_job: Callable[[str], Any]
 
 def _on_ray(address: str, settings: Any, lines: Iterable[str], make_job: Callable[[str], Any],
             emit: Callable[[str, Any], None], bar: Any, expert: bool) -> int:
-    """The same jobs on a Ray cluster (`service.ray_batch`): same functions, same records, same order."""
-    from service import ray_batch
-    from service.app import worker_spec
+    """The same jobs on a Ray cluster (`service.pool.ray_batch`): same functions, same records, same order."""
+    from service.http.app import worker_spec
+    from service.pool import ray_batch
     from service.work import init_worker, pool_error, prepare_chunk, run_job
 
     work = ray_batch.Work(run_job, pool_error, init_worker, (worker_spec(settings, expert),), prepare_chunk)

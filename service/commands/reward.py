@@ -7,7 +7,7 @@ import sys
 from typing import Any
 
 from service.commands.jsonl import add_batch_flags, echo, line_job, prepare_output, run_lines, summary
-from service.resume import ResumeError
+from service.commands.resume import ResumeError
 
 # Defaults a line that names none is scored with, and the experts' knobs: what makes a score.
 RESULT_SETTINGS = ("expert", "expert_split", "reward", "mc_k", "mc_sigma", "hybrid_k", "hybrid_prior")
@@ -18,8 +18,9 @@ def run(args: argparse.Namespace) -> int:
     if args.ray is not None and args.workers:
         print("--workers sizes the local pool; with --ray every CPU of the cluster works", file=sys.stderr)
         return 2
-    from service.edge import Limits, reward_job
-    from service.schemas import RewardItemIn
+    from service.http.edge.reward import reward_job
+    from service.http.edge.types import Limits
+    from service.http.schemas import RewardItemIn
     from service.settings import Settings
 
     overrides: dict[str, Any] = {

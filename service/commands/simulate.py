@@ -7,7 +7,7 @@ import sys
 from typing import Any
 
 from service.commands.jsonl import add_batch_flags, echo, line_job, prepare_output, run_lines, summary
-from service.resume import ResumeError
+from service.commands.resume import ResumeError
 
 
 def _record(line: str, result: Any) -> dict[str, Any]:
@@ -27,7 +27,7 @@ def run(args: argparse.Namespace) -> int:
     if args.ray is not None and args.workers:
         print("--workers sizes the local pool; with --ray every CPU of the cluster works", file=sys.stderr)
         return 2
-    from service.schemas import SimulateItemIn
+    from service.http.schemas import SimulateItemIn
     from service.settings import Settings
     from service.work import SimulateJob
 
