@@ -11,6 +11,7 @@ import sys
 import time
 from pathlib import Path
 
+import httpx
 import pytest
 from conftest import ROOT, SERVER_PYTHON, Server, free_port, start_server
 
@@ -60,8 +61,8 @@ def test_errors_name_the_input_line_and_passk_counts_them(server: Server, tmp_pa
     by_id = {r.get("id"): r for r in out}
     assert by_id["a"]["reward"]["success"] is True and by_id["c"]["reward"]["success"] is False
     typo = by_id["b"]["error"]
-    assert typo["code"] == "bad_input" and typo["line"] == 2 and typo["field"] == "completion"
-    assert "did you mean 'completion'" in typo["message"] and "completoin" in typo["message"]
+    assert typo["code"] == "bad_input" and typo["line"] == 2 and typo["field"] == "completoin"
+    assert typo["message"] == "line 2: completoin: unknown field; did you mean 'completion'?"
     expert = by_id["d"]["error"]
     assert expert["line"] == 6 and expert["field"] == "expert" and by_id["d"]["task_id"] == "00006:166"
     assert "items." not in expert["message"] and expert["message"].startswith("line 6: ")
@@ -161,7 +162,7 @@ def test_ctrl_c_ends_with_one_line_and_the_output_resumes(server: Server, tmp_pa
     assert proc.returncode == 130, err
     assert "Traceback" not in err
     assert [line for line in err.splitlines() if line.strip()][-1].endswith("rerun with --resume to continue)")
-    resumed = client(*args, "--resume")
+    resumed = client(*args, "--resume", "--batch-size", "64")  # batching changes no result: not recorded
     assert resumed.returncode == 0, resumed.stderr
     assert [r["id"] for r in read_lines(target)] == list(range(4000))
 
@@ -226,3 +227,24 @@ def test_vaora_reward_resumes_safely_with_the_same_words(tmp_path: Path) -> None
     resumed = vaora(*base, "--expert", "sim", "--resume")
     assert resumed.returncode == 0, resumed.stderr
     assert target.read_text() == full and "after 1 already there" in resumed.stderr
+
+
+def test_score_takes_the_expert_split_and_records_it(server: Server, tmp_path: Path) -> None:
+    source = tmp_path / "in.jsonl"
+    write_lines(source, [{"id": 1, "task_id": "00006:166", "completion": SOLVES}])
+    p = {}
+    for split in ("full", "cross1"):
+        target = tmp_path / f"{split}.jsonl"
+        run = score(server, source, target, "--expert", "dqn", "--expert-split", split)
+        assert run.returncode == 0, run.stderr
+        (line,) = read_lines(target)
+        assert line["reward"]["expert"] == "dqn" and line["reward"]["expert_split"] == split
+        p[split] = line["reward"]["p_success"]
+        with httpx.Client(base_url=server.url, timeout=120) as http:  # the same action asked of /dqn directly
+            direct = http.post("/dqn", json={"task_id": "00006:166", "actions": [[51, 39, 23]],
+                                             "action_space": "pixel", "expert_split": split}).json()
+        assert p[split] == pytest.approx(direct["p_success"][0])
+    assert p["full"] != pytest.approx(p["cross1"])  # two experts, two answers
+    other = score(server, source, tmp_path / "full.jsonl", "--expert", "dqn", "--expert-split", "cross1",
+                  "--resume")
+    assert other.returncode == 2 and "expert_split: it was made with 'full', this run has 'cross1'" in other.stderr

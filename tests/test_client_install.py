@@ -87,6 +87,17 @@ def test_fresh_venv_has_no_server_packages_and_client_works(tmp_path: Path) -> N
             text=True,
             timeout=60,
         )
+        no_extra = subprocess.run(  # `dataset` without the `datasets` extra: the hint names both installs
+            [str(target / "bin" / "vaora-client"), "dataset", "--url", server.url, "--env", "phyre",
+             "--split", "cross1-test", "--format", "verl", "--limit", "1", "--out", str(tmp_path / "data")],
+            cwd=tmp_path,
+            env=_env(),
+            capture_output=True,
+            text=True,
+            timeout=60,
+        )
+    assert no_extra.returncode == 1 and "pip install 'vaora-client[datasets]'" in no_extra.stderr
+    assert "pip install './clients[datasets]'" in no_extra.stderr and "Traceback" not in no_extra.stderr
     report = json.loads(run.stdout)
     assert report["found"] == [] and report["loaded"] == []
     assert report["score"] > 0 and report["tasks"] == 5

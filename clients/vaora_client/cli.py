@@ -20,7 +20,7 @@ from .models import REWARD_PRESETS
 from .passk import DEFAULT_KS, PassAtK, failed_of, pass_at_k, readable_records, success_of, table
 from .passk_feedback import episodes_of, feedback_pass_at_k, feedback_table, score_episodes
 from .resume import ResumeError
-from .score import ScoreJob, item_from_record, score_file
+from .score import BadLine, ScoreJob, item_from_record, score_file
 
 EXIT_ERROR = 1  # the service refused, or an input could not be read
 EXIT_USAGE = 2  # a wrong flag, or an output that would be mixed or lost (--resume / --overwrite)
@@ -178,11 +178,16 @@ def _independent(path: Path, args: argparse.Namespace, ks: Sequence[int]) -> lis
                 file=sys.stderr,
             )
             return None
+        items, sent = [], []
+        for i in unscored:
+            try:
+                items.append(item_from_record(records[i], args.expert, args.reward, args.expert_split))
+                sent.append(i)
+            except BadLine as exc:  # a failed attempt of its task, counted under `errors`
+                records[i]["error"] = {"code": "bad_input", "message": str(exc), "field": exc.field}
         with Client(url) as client:
-            results = client.reward_batch(
-                [item_from_record(records[i], args.expert, args.reward, args.expert_split) for i in unscored]
-            )
-        for i, result in zip(unscored, results, strict=True):
+            results = client.reward_batch(items) if items else []
+        for i, result in zip(sent, results, strict=True):
             if isinstance(result, ItemError):
                 records[i]["error"] = result.to_dict()  # a failed attempt, reported in `errors`
             else:

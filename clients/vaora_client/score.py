@@ -23,6 +23,7 @@ from .models import COMPONENTS, OutcomeRewardItem, RewardItem
 from .resume import RunRecord, check_flags, open_output
 
 __all__ = [
+    "BadLine",
     "ComponentStats",
     "ScoreJob",
     "ScoreSummary",
@@ -167,6 +168,16 @@ def _field(record: Mapping[str, Any], name: str) -> Any:
     raise BadLine(f"{name}: missing{hint}", name)
 
 
+def _check_misspelt(record: Mapping[str, Any]) -> None:
+    """Refuse a key that is a near miss of an item field the line lacks (`expert_splt`): sent as it is, it
+    would be kept and silently ignored, and the line scored with the default instead."""
+    for key in record:
+        if isinstance(key, str) and key not in ITEM_FIELDS:
+            close = difflib.get_close_matches(key, [f for f in ITEM_FIELDS if f not in record], n=1, cutoff=0.8)
+            if close:
+                raise BadLine(f"{key}: unknown field; did you mean {close[0]!r}?", key)
+
+
 def item_from_record(
     record: Mapping[str, Any], expert: str | None, reward: str | None = None, expert_split: str | None = None
 ) -> RewardItem | OutcomeRewardItem:
@@ -174,6 +185,7 @@ def item_from_record(
 
     A string `reward` on the line is its preset (an object there is a breakdown a run wrote; ignored).
     """
+    _check_misspelt(record)
     completion = _field(record, "completion")
     if not isinstance(completion, str):
         raise BadLine(f"completion: must be a string, got {type(completion).__name__}", "completion")
