@@ -70,7 +70,9 @@ def test_passk_counts_a_null_task_id_as_a_bad_line(tmp_path: Path, capsys: pytes
     assert json.loads(out.out)[0]["tasks"] == 1
 
 
-def test_score_stops_resumable_on_an_outage_after_the_service_answered(tmp_path: Path) -> None:
+def test_score_stops_resumable_on_an_outage_after_the_service_answered(
+    tmp_path: Path, caplog: pytest.LogCaptureFixture
+) -> None:
     (tmp_path / "in.jsonl").write_text(json.dumps({"task_id": "a", "completion": "x"}) + "\n")
     busy = Step(503, {"error": {"code": "not_ready", "message": "starting"}}, {"Retry-After": "0"})
     with ScriptedServer({"/limits": [Step(200, {"max_batch_items": 64})], "/reward": [busy]}) as server:
@@ -82,6 +84,8 @@ def test_score_stops_resumable_on_an_outage_after_the_service_answered(tmp_path:
         )
         assert len(server.attempts("/reward")) == 2  # retried (the outage policy), then stopped
     assert code == EXIT_STOPPED
+    retries = [r.getMessage() for r in caplog.records if r.name == "vaora_client"]
+    assert len(retries) == 1 and "POST /reward: 503 not_ready; retrying in" in retries[0]  # with its reason
 
 
 def test_score_of_a_service_never_reached_says_where_it_looked(
