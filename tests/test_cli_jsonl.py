@@ -151,8 +151,10 @@ def test_ctrl_c_ends_with_one_line_and_the_output_resumes(server: Server, tmp_pa
                          for i in range(4000)])
     args = ["score", "--url", server.url, "--input", str(source), "--output", str(target), "--quiet",
             "--expert", "sim", "--batch-size", "2", "--concurrency", "1"]
+    # SIGINT as a terminal gives it: a test run from a background job inherits it ignored
     proc = subprocess.Popen([sys.executable, "-m", "vaora_client.cli", *args], cwd=ROOT,
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     deadline = time.monotonic() + RUN_S
     while not (target.exists() and target.stat().st_size > 0):  # wait for the first lines, then Ctrl-C
         assert time.monotonic() < deadline and proc.poll() is None, proc.stderr.read() if proc.stderr else ""
