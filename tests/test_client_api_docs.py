@@ -10,7 +10,7 @@ from pathlib import Path
 from service.settings import Settings
 
 ROOT = Path(__file__).resolve().parents[1]
-ROW = re.compile(r"^\| `VAORA_([A-Z0-9_]+)` \| ([^|]+) \|", re.MULTILINE)
+ROW = re.compile(r"^\| `VAORA_([A-Z0-9_]+)`(?: / `(--[a-z0-9-]+)`)? \| ([^|]+) \|", re.MULTILINE)
 FACTORY_DEFAULTS = {"workers": "cores"}  # defaults computed where the server starts, said in words
 
 
@@ -18,7 +18,7 @@ def _documented() -> dict[str, str]:
     text = (ROOT / "docs" / "api.md").read_text()
     section = text[text.index("## Settings\n"):]
     section = section[: section.index("\n## ", 1)]
-    return {name.lower(): cell.strip().strip("`") for name, cell in ROW.findall(section)}
+    return {name.lower(): (flag, cell.strip().strip("`")) for name, flag, cell in ROW.findall(section)}
 
 
 def _shown(value: object) -> str:
@@ -40,9 +40,15 @@ def test_the_settings_table_is_settings() -> None:
         f"missing from docs/api.md: {sorted(set(fields) - set(documented))}; "
         f"not settings: {sorted(set(documented) - set(fields))}"
     )
+    from service.commands.main import build_parser
+
+    serve = next(a for a in build_parser()._subparsers._group_actions[0].choices.values() if a.prog.endswith("serve"))
+    flags = {option for action in serve._actions for option in action.option_strings}
     for name, info in fields.items():
+        flag, default = documented[name]
         want = FACTORY_DEFAULTS.get(name) if info.default_factory else _shown(info.default)
-        assert documented[name] == want, f"VAORA_{name.upper()}: docs say {documented[name]!r}, Settings {want!r}"
+        assert default == want, f"VAORA_{name.upper()}: docs say {default!r}, Settings {want!r}"
+        assert (flag in flags) if flag else (f"--{name.replace('_', '-')}" not in flags), name  # as `vaora serve`
 
 
 def test_no_doc_curl_needs_curl_7_82() -> None:

@@ -14,7 +14,7 @@ from service.errors import ItemError, from_sim_error, item_error
 from service.work.feedback import run_feedback
 from service.work.gate import ExpertUnavailableError
 from service.work.jobs import Done, DqnJob, RenderJob, SimulateJob
-from service.work.reward import run_reward
+from service.work.reward import outcome_value, run_reward
 from service.work.state import outcome_of, worker_state
 
 
@@ -38,17 +38,10 @@ def run_job(job: Any) -> Done | ItemError:
 def _simulate(job: SimulateJob) -> Done:
     import sim
 
-    from sim.action_spaces import other_space_hint
-
     env = sim.get(job.env)
-    space = job.action_space or env.action_spaces[0]
+    space = job.action_space or env.action_spaces[0]  # the default when none was given, said in the answer
     outcome, hit = outcome_of(env, job.task_id, job.action, space, job.tool)
-    value = outcome.to_dict()
-    value["status"] = value["action_status"]
-    value["action_space"] = space  # the space the action was read in (the default when none was given)
-    if outcome.invalid_reason == "out_of_range":
-        value["action_space_hint"] = other_space_hint(job.env, space, job.action)
-    return Done(value, rollouts=0 if hit else 1, cache_hits=int(hit))
+    return Done(outcome_value(outcome, job.action, space), rollouts=0 if hit else 1, cache_hits=int(hit))
 
 
 def _render(job: RenderJob) -> Done:
