@@ -22,7 +22,16 @@ OPENENV_STAMP := $(OPENENV)/.installed
 VERIFIERS := .venv-verifiers
 VERIFIERS_STAMP := $(VERIFIERS)/.installed
 
-.PHONY: install browser serve test test-integrations test-protocols bench clean docker-smoke mutation
+# The client supports Python 3.10 (many verl/TRL images run it): its own tests in a 3.10 venv (pyenv's
+# 3.10.13), against a server run by the main venv's Python (the server needs 3.11).
+PY310 := .venv-py310
+PY310_STAMP := $(PY310)/.installed
+CLIENT_TESTS := tests/test_client_client.py tests/test_client_errors.py tests/test_client_limits.py \
+	tests/test_client_passk.py tests/test_client_episode.py tests/test_client_score.py tests/test_client_cli.py \
+	tests/test_client_exported_members.py tests/test_cli_jsonl.py
+
+.PHONY: install browser serve test test-integrations test-protocols test-client-py310 bench clean docker-smoke \
+	mutation
 
 $(STAMP): pyproject.toml clients/pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -108,6 +117,15 @@ mutation: install
 	$(BIN)/mutmut run || true
 	$(BIN)/python benchmarks/mutation_summary.py
 
+$(PY310_STAMP): clients/pyproject.toml
+	test -x $(PY310)/bin/python || PYENV_VERSION=3.10.13 python3.10 -m venv $(PY310)
+	$(PY310)/bin/pip install -q 'pytest>=8' 'pytest-timeout>=2.3' 'hypothesis>=6.100' 'tqdm>=4.66' -e ./clients
+	touch $(PY310_STAMP)
+
+test-client-py310: install $(PY310_STAMP)
+	VAORA_TEST_SERVER_PYTHON=$(abspath $(BIN)/python) $(PY310)/bin/python -m pytest -q -p no:cacheprovider \
+		$(CLIENT_TESTS)
+
 bench: install
 	$(BIN)/python benchmarks/speed_phyre.py
 	$(BIN)/python benchmarks/fidelity_phyre.py
@@ -120,4 +138,4 @@ docker-smoke:
 	TORCH_WHEEL="$(TORCH_WHEEL)" PIP_CA="$(PIP_CA)" docker/smoke.sh $(BASE)
 
 clean:
-	rm -rf $(VENV) $(INTEG) $(OPENENV) $(VERIFIERS) node_modules native/.box2d
+	rm -rf $(VENV) $(INTEG) $(OPENENV) $(VERIFIERS) $(PY310) node_modules native/.box2d

@@ -20,8 +20,9 @@ pytest_plugins = ["browser"]  # the headless Chromium fixture for page tests
 ROOT = Path(__file__).resolve().parents[1]
 START_TIMEOUT_S = 120  # spawning and preloading the workers (tasks, expert) on a busy 2-core machine
 WEIGHTS = ROOT / "expert" / "weights"
-# The protocol clients' venvs (.venv-openenv, .venv-verifiers) have no service installed: they name the
-# Python that has it.
+# The interpreter of `vaora serve`: this one, or the main venv's when the client's tests run on another
+# Python (`make test-client-py310`: the client on 3.10, the server on 3.11; the protocol clients'
+# venvs of `make test-protocols`, which have no service installed).
 SERVER_PYTHON = os.environ.get("VAORA_TEST_SERVER_PYTHON") or sys.executable
 
 

@@ -55,10 +55,17 @@ def run_reward(job: RewardJob) -> Done | ItemError:
     return Done(reward_value(job, scored), rollouts=scored.rollouts, cache_hits=scored.cache_hits)
 
 
-def outcome_value(outcome: Any) -> dict[str, Any]:
-    """The `/simulate` answer of an outcome (also `/feedback`'s `outcome`): its JSON, `status` its action's."""
+def outcome_value(outcome: Any, action: Any = None, space: str | None = None) -> dict[str, Any]:
+    """The `/simulate` answer of an outcome (also `/feedback`'s `outcome`): its JSON, `status` its action's,
+    `action_space` the space `action` was read in and, for an out-of-range action, `action_space_hint`."""
+    from sim.action_spaces import other_space_hint
+
     value = outcome.to_dict()
     value["status"] = value["action_status"]
+    if space is not None:
+        value["action_space"] = space
+        if outcome.invalid_reason == "out_of_range":
+            value["action_space_hint"] = other_space_hint(outcome.env, space, action)
     return value
 
 
@@ -69,6 +76,7 @@ def reward_value(job: RewardJob, scored: Scored) -> dict[str, Any]:
     value["invalid_reason"] = scored.outcome.invalid_reason
     value["expert"] = job.expert.name
     value["expert_split"] = job.expert.split
+    value["action_space"] = "pixel"  # a completion's <action> is the prompt's [x, y, r] in image pixels
     return value
 
 
