@@ -94,14 +94,16 @@ def rotation(spin: float) -> str | None:
 def templates(
     subject: str, target: str, static: bool | None, dirs: Sequence[str], turn: str | None,
 ) -> tuple[str, ...]:
-    """The template families true of an event.
+    """The template families true of an event; never empty (every event can be told truthfully).
 
     ACTION on a static target: Block only (the red object is stopped or deflected by it; the target
-    itself does not move, so no push direction, rotation or support is true). ACTION on a ball or
-    jar that moves: Collision (with `dirs`). ACTION on a bar: Rotation when it turns (`turn`),
-    Support when the contact pushes it UP (the red object holds it up). CHAIN: Collision when the
-    green object moves (`dirs`), Block when the change of motion leaves it at rest (it is stopped),
-    Rotation for a green bar that turns.
+    itself does not move, so no push direction, rotation or support is true). ACTION on a dynamic
+    target: Collision when it moves (`dirs`; a bar too: the prompt lists Collision for balls and
+    jars, and "push it towards [DIR]" is what a bar that slides or drops without turning does),
+    Rotation when a bar turns (`turn`), Support when the contact pushes a bar UP (the red object
+    holds it up), and Block when the target does not move at all (the red object is stopped by it,
+    as by a static body). CHAIN: Collision when the green object moves (`dirs`, a green bar too),
+    Rotation for a green bar that turns, Block when the change of motion leaves it at rest.
 
     Args:
         subject: ACTION or CHAIN.
@@ -114,24 +116,17 @@ def templates(
         The true families, in the prompt's order (block, collision, rotation, support).
     """
     bar = is_bar(target)
-    if subject == ACTION:
-        if static:
-            return (BLOCK,)
-        out = []
-        if dirs and not bar:
-            out.append(COLLISION)
-        if bar and turn is not None:
-            out.append(ROTATION)
-        if bar and "UP" in dirs:
-            out.append(SUPPORT)
-        return tuple(out)
+    if subject == ACTION and static:
+        return (BLOCK,)
     out = []
-    if not dirs and not bar:
-        out.append(BLOCK)
-    if dirs and not bar:
+    if dirs:
         out.append(COLLISION)
     if bar and turn is not None:
         out.append(ROTATION)
+    if subject == ACTION and bar and "UP" in dirs:
+        out.append(SUPPORT)
+    if not out:  # nothing moves or turns: the red object, or the chain, is stopped by it
+        out.append(BLOCK)
     return tuple(out)
 
 

@@ -5,12 +5,14 @@ Shared by every environment; all geometry goes through the scene's ImageFrame.
 
 from __future__ import annotations
 
+import math
+
 from sim import claims
 from sim.coords import ImageFrame
 from sim.engine import Collision, Motion, Trace
 from sim.labels import WHOLE_SCENE, relative_label, scene_label
 from sim.outcome import Action, Event, Outcome, Placement, SceneObject, SimulationStatus
-from sim.scene import Scene
+from sim.scene import Body, Circle, Polygon, Scene, ShapeType
 
 # Image coordinates are rounded to this many decimals (1e-4 px): far below any reward's
 # resolution, and it keeps float noise (217.60000000000002) out of the JSON.
@@ -38,18 +40,74 @@ def scene_objects(scene: Scene) -> tuple[SceneObject, ...]:
 
 
 def _scene_objects(scene: Scene) -> tuple[SceneObject, ...]:
+    """What the picture shows: bodies with some part inside the image, each at its visible outline."""
     frame = frame_of(scene)
     out = []
     for body in scene.objects():
-        x, y = _round(frame.to_image(*body.position))
+        if not _visible(body, scene.width, scene.height):
+            continue  # wholly outside the picture: not part of what the VLM is shown
+        centre, size = _outline(body)
+        x, y = _round(frame.to_image(*centre))
         bbox = _round(frame.bbox_to_image(body.bbox()))
         out.append(
             SceneObject(
-                name=body.name, x=x, y=y, size=round(frame.length_to_image(body.diameter), DECIMALS), bbox=bbox,
+                name=body.name, x=x, y=y, size=round(frame.length_to_image(size), DECIMALS), bbox=bbox,
                 label=scene_label(x, y), index=body.index,
             )
         )
     return tuple(out)
+
+
+def _outline(body: Body) -> tuple[tuple[float, float], float]:
+    """(centre, size) of a body as seen: its position and PHYRE's `diameter`, except for a jar.
+
+    A jar's position is the middle of its base and its `diameter` a construction parameter, so both
+    sit off the drawn jar (a median 23 px from its middle in PHYRE's tasks); what the picture shows
+    is the centre of the jar's outline (the middle of its three pieces' extent in the jar's own
+    frame, turned with the jar) and its longer side.
+    """
+    if body.shape_type is not ShapeType.JAR:
+        return body.position, body.diameter
+    local = [v for shape in body.shapes if isinstance(shape, Polygon) for v in shape.vertices]
+    if not local:
+        return body.position, body.diameter
+    xs, ys = [v[0] for v in local], [v[1] for v in local]
+    mx, my = (min(xs) + max(xs)) / 2, (min(ys) + max(ys)) / 2
+    cos, sin = math.cos(body.angle), math.sin(body.angle)
+    px, py = body.position
+    return (px + cos * mx - sin * my, py + sin * mx + cos * my), max(max(xs) - min(xs), max(ys) - min(ys))
+
+
+def _visible(body: Body, width: float, height: float) -> bool:
+    """Some piece of the body overlaps the world rectangle [0, width] x [0, height] the picture shows.
+
+    Convex pieces against the rectangle by separating axes (the rectangle's two and each edge
+    normal of the polygon); a circle by its centre's distance to the rectangle.
+    """
+    px, py = body.position
+    for shape, verts in zip(body.shapes, body.world_vertices(), strict=True):
+        if isinstance(shape, Circle):
+            dx = max(0.0 - px, 0.0, px - width)
+            dy = max(0.0 - py, 0.0, py - height)
+            if dx * dx + dy * dy <= shape.radius * shape.radius:
+                return True
+            continue
+        xs, ys = [v[0] for v in verts], [v[1] for v in verts]
+        if max(xs) < 0 or min(xs) > width or max(ys) < 0 or min(ys) > height:
+            continue
+        corners = ((0.0, 0.0), (width, 0.0), (width, height), (0.0, height))
+        if all(_overlap_on_normal(verts, corners, k) for k in range(len(verts))):
+            return True
+    return False
+
+
+def _overlap_on_normal(verts: list[tuple[float, float]], corners: tuple, k: int) -> bool:
+    """The polygon and the rectangle overlap along the normal of the polygon's k-th edge."""
+    (ax, ay), (bx, by) = verts[k], verts[(k + 1) % len(verts)]
+    nx, ny = ay - by, bx - ax
+    mine = [nx * x + ny * y for x, y in verts]
+    theirs = [nx * x + ny * y for x, y in corners]
+    return max(mine) >= min(theirs) and max(theirs) >= min(mine)
 
 
 def direction(dx: float, dy: float) -> str | None:

@@ -20,6 +20,13 @@ WRONG_DIRECTION = "wrong_direction"
 NO_ACTION = "no_action"
 WRONG_TEMPLATE = "wrong_template"
 REPEATED_SECTION = "repeated_section"
+# A scene line repeating the line of an object with coincident identical copies, once per copy:
+# neither scored nor bad (listing the copies is as true as listing the object once).
+COINCIDENT = "coincident"
+# Not bad lines: they neither score nor cost.
+NEUTRAL = frozenset({MATCHED, COINCIDENT})
+# Per-line verdicts kept per section in a breakdown; the rest are counted (`Details.omitted`).
+MAX_VERDICTS = 256  # docs/reward.md "Long completions"; an honest 00013 scene has 46 lines
 
 
 @dataclass(frozen=True, slots=True)
@@ -57,6 +64,8 @@ class Details:
         placement: one verdict per `<placement_answer>` line.
         action: `ok`, `missing`, `unparsed`, `out_of_range` or `invalid` (the simulator rejected it).
         truncated: only the tail of an over-long completion was read.
+        n_bad: bad lines (and earlier copies) per section, scene / collision / placement, all counted.
+        omitted: verdicts per section left out past the first `MAX_VERDICTS` (they are in `n_bad`).
     """
 
     scene: tuple[Verdict, ...]
@@ -64,17 +73,23 @@ class Details:
     placement: tuple[Verdict, ...]
     action: str
     truncated: bool
+    n_bad: tuple[int, int, int] | None = None
+    omitted: tuple[int, int, int] = (0, 0, 0)
 
     def to_dict(self) -> dict[str, Any]:
-        """JSON form; `n_bad` counts the lines that are not `matched` in each section."""
+        """JSON form; `n_bad` counts the lines that are neither `matched` nor `coincident` per section."""
+        sections = (self.scene, self.collision, self.placement)
+        n_bad = self.n_bad if self.n_bad is not None else tuple(
+            sum(v.reason not in NEUTRAL for v in verdicts) for verdicts in sections)
+        names = ("scene", "collision", "placement")
         return {
             "scene": [v.to_dict() for v in self.scene],
             "collision": [v.to_dict() for v in self.collision],
             "placement": [v.to_dict() for v in self.placement],
             "action": self.action,
             "truncated": self.truncated,
-            "n_bad": {name: sum(v.reason != MATCHED for v in verdicts) for name, verdicts in
-                      (("scene", self.scene), ("collision", self.collision), ("placement", self.placement))},
+            "n_bad": dict(zip(names, n_bad, strict=True)),
+            "omitted": dict(zip(names, self.omitted, strict=True)),
         }
 
 

@@ -6,7 +6,7 @@ import math
 from dataclasses import dataclass
 
 # Bump when any rule, weight, penalty or limit changes (STYLE.md "service/vaora/").
-REWARD_VERSION = "vaora-reward/2.0"
+REWARD_VERSION = "vaora-reward/2.1"
 
 # Action bounds of the prompt: paper Appendix "Prompts" (PHYRE and Virtual-Tool).
 ACTION_XY_MIN = 0.0  # paper Appendix "Prompts": x, y in [0, 255]
@@ -14,14 +14,23 @@ ACTION_XY_MAX = 255.0  # paper Appendix "Prompts": x, y in [0, 255]
 ACTION_R_MIN = 2.0  # paper Appendix "Prompts": r in [2, 32]
 ACTION_R_MAX = 32.0  # paper Appendix "Prompts": r in [2, 32]
 # Numbers of scene and causal lines are valid in [0, 256]: the scene is 256 wide and the paper's own
-# Virtual-Tool trace (Appendix "Qualitative Results") writes `with size [256]`. True values outside
-# are clipped into it (service/vaora/truth.py), so the truth is always sayable.
+# Virtual-Tool trace (Appendix "Qualitative Results") writes `with size [256]`.
 SCENE_VALUE_MIN = 0.0  # paper Appendix "Prompts": the 256x256 image
 SCENE_VALUE_MAX = 256.0  # paper Appendix "Qualitative Results", Virtual-Tool trace: size [256]
+# True values are clipped into what the prompt lets an answer say, "integers in range 0-255"
+# (service/vaora/truth.py), so the truth is always sayable.
+TRUE_VALUE_MIN = 0.0  # paper Appendix "Prompts": x, y, d integers in range 0-255
+TRUE_VALUE_MAX = 255.0  # paper Appendix "Prompts": x, y, d integers in range 0-255
+IMAGE_EXTENT = 256.0  # the picture is [0, 256]^2 in image pixels: a body outside it is not shown
 # Normalisers of the distance terms, in image pixels: paper eqs. (3) and (4) on normalised coordinates,
 # rescaled to the 256-pixel image.
 GROUNDING_NORM = 256.0 * math.sqrt(3.0)  # paper eq. (3): sqrt(3) over (x, y, size) in [0, 1]
 CONTACT_NORM = 256.0 * math.sqrt(2.0)  # paper eq. (4): sqrt(2) over (cx, cy) in [0, 1]
+# vaora-strict (docs/reward.md "vaora-strict"): a matched line's precision term is exp(-distance / scale),
+# which falls with any error and never saturates. 16 px is a sixteenth of the image: a 5 px error keeps
+# 73%, a label cell's half-width (43 px) keeps 7%.
+STRICT_GROUNDING_SCALE = 16.0  # ours, not the paper's: (x, y, size) distance in image px
+STRICT_CONTACT_SCALE = 16.0  # ours, not the paper's: contact-point distance in image px
 # Long chain-of-thought models write 32k-token answers (100k+ characters); parsing is linear, so the
 # cap only bounds hostile input: the worst 1 MB we know is scored in under half a second (docs/reward.md).
 MAX_COMPLETION_CHARS = 1_000_000  # docs/reward.md "Long completions"

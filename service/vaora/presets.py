@@ -2,7 +2,8 @@
 
 Paper Sec. 4 (baselines) and the ablation table: VAORA trains on the two GDPO rewards
 p (1 + r_P + r_C) and r_G; the ablations drop r_C, r_P or both; EG keeps only the expert's gate;
-the GRPO baseline pays 1 for a solved task and 0 otherwise.
+the GRPO baseline pays 1 for a solved task and 0 otherwise. `vaora-strict` is ours: the paper's
+composition, with components that only the exact truth scores in full (docs/reward.md).
 """
 
 from __future__ import annotations
@@ -22,6 +23,8 @@ class Preset:
         collision: r_C enters the gated sum.
         grounding: r_G is the second GDPO component (else it is 0).
         binary: the gated component is the simulator's success (1 or 0), not p.
+        strict: r_G, r_C and r_P are measured by the strict rules (`docs/reward.md` "vaora-strict"),
+            not the paper's.
     """
 
     name: str
@@ -29,6 +32,7 @@ class Preset:
     collision: bool
     grounding: bool
     binary: bool = False
+    strict: bool = False
 
     def combine(self, p: float, r_g: float, r_c: float, r_p: float, solved: bool) -> tuple[float, float]:
         """(gated, grounding) of this preset from the gate p and the measured r_G, r_C, r_P."""
@@ -45,6 +49,8 @@ PRESETS: dict[str, Preset] = {preset.name: preset for preset in (
     Preset("vaora-rg", placement=False, collision=False, grounding=True),  # p, r_G
     Preset("eg", placement=False, collision=False, grounding=False),  # p, 0: the expert's gate alone
     Preset("binary", placement=False, collision=False, grounding=False, binary=True),  # GRPO: solved
+    # Beyond the paper: p(1 + r_P + r_C), r_G with every component paying for precision to the exact truth.
+    Preset("vaora-strict", placement=True, collision=True, grounding=True, strict=True),
 )}
 REWARD_PRESETS = tuple(PRESETS)
 

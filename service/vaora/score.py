@@ -8,10 +8,13 @@ from typing import Any
 
 from service.vaora.assign import min_cost_assignment
 from service.vaora.breakdown import (
+    COINCIDENT,
     DUPLICATE,
+    MAX_VERDICTS,
     MATCHED,
     NO_ACTION,
     NO_EVENT,
+    NEUTRAL,
     NONEXISTENT,
     OUT_OF_RANGE,
     OVER_LIMIT,
@@ -30,6 +33,8 @@ from service.vaora.config import (
     GROUNDING_NORM,
     SCENE_VALUE_MAX,
     SCENE_VALUE_MIN,
+    STRICT_CONTACT_SCALE,
+    STRICT_GROUNDING_SCALE,
     RewardConfig,
 )
 from service.vaora.frozen import maker
@@ -37,7 +42,7 @@ from service.vaora.grammar import CHAIN_SUBJECT, ROTATE, VERBS, CollisionClaim, 
 from service.vaora.labels import soft
 from service.vaora.parse import Line, Reasoning, parse
 from service.vaora.presets import DEFAULT_PRESET, get_preset
-from service.vaora.truth import TrueEvent, TrueObject, Truth, truth_of
+from service.vaora.truth import TrueEvent, TrueObject, Truth, index_objects, truth_of
 from sim.claims import BLOCK, COLLISION, ROTATION
 from sim.labels import WHOLE_SCENE
 from sim.outcome import Outcome, SimulationStatus
@@ -95,21 +100,34 @@ def score_reasoning(
     variant = get_preset(preset)
     truth = truth_of(outcome)
     copies = reasoning.extra_blocks
-    r_g, scene_verdicts = _grounding(reasoning.scene, truth, config, copies[0])
-    r_c, collision_verdicts = _collision(reasoning.collisions, truth, config, copies[1])
-    r_p, placement_verdicts = _placement(reasoning.placements, truth, config, copies[2])
+    strict = variant.strict
+    r_g, scene_verdicts = _grounding(reasoning.scene, truth.objects, truth.by_name, truth.copies, config, copies[0],
+                                     strict)
+    r_c, collision_verdicts = _collision(reasoning.collisions, truth, config, copies[1], strict)
+    r_p, placement_verdicts = _placement(reasoning.placements, truth, config, copies[2], strict)
     p = gate(reasoning, outcome, p)
     solved = outcome.status is SimulationStatus.SOLVED
     gated, grounding = variant.combine(p, r_g, r_c, r_p, solved)
     invalid = outcome.status is SimulationStatus.INVALID
     action_verdict = reasoning.action_error or ("invalid" if invalid else "ok")
-    details = Details(scene_verdicts, collision_verdicts, placement_verdicts, action_verdict,
-                      reasoning.truncated)
+    details = _details(scene_verdicts, collision_verdicts, placement_verdicts, action_verdict, reasoning.truncated)
     return RewardBreakdown(
         gated=gated, grounding=grounding, placement=r_p, collision=r_c, p_success=p,
         success=solved, format_ok=reasoning.format_ok, action=reasoning.action,
         score=gated + grounding, details=details, reward=variant.name, r_grounding=r_g,
     )
+
+
+def _details(scene: tuple[Verdict, ...], collision: tuple[Verdict, ...], placement: tuple[Verdict, ...],
+             action: str, truncated: bool) -> Details:
+    """The per-line details, each section's verdicts cut to the first MAX_VERDICTS (the rest counted)."""
+    sections = (scene, collision, placement)
+    if all(len(v) <= MAX_VERDICTS for v in sections):
+        return Details(scene, collision, placement, action, truncated)
+    n_bad = tuple(sum(v.reason not in NEUTRAL for v in verdicts) for verdicts in sections)
+    omitted = tuple(max(0, len(v) - MAX_VERDICTS) for v in sections)
+    return Details(scene[:MAX_VERDICTS], collision[:MAX_VERDICTS], placement[:MAX_VERDICTS], action, truncated,
+                   n_bad, omitted)  # type: ignore[arg-type]
 
 
 def gate(reasoning: Reasoning, outcome: Outcome, p: float | None) -> float:
@@ -159,26 +177,50 @@ def _point_in_range(c: CollisionClaim) -> bool:
     return SCENE_VALUE_MIN <= c.x <= SCENE_VALUE_MAX and SCENE_VALUE_MIN <= c.y <= SCENE_VALUE_MAX
 
 
+def grounding_score(
+    lines: Sequence[Line[SceneClaim]], objects: Sequence[TrueObject], config: RewardConfig = DEFAULT_CONFIG,
+    strict: bool = False,
+) -> tuple[float, tuple[Verdict, ...]]:
+    """r_G of scene lines against a plain list of true objects (any environment's scene lines).
+
+    `TrueObject.group` and `visible` say which objects are coincident copies and which are not
+    shown; `truth.index_objects` builds the same index `Truth` holds. Returns (r_G, verdicts).
+    """
+    by_name, copies = index_objects(objects)
+    return _grounding(lines, objects, by_name, copies, config, 0, strict)
+
+
 def _grounding(
-    lines: Sequence[Line[SceneClaim]], truth: Truth, config: RewardConfig = DEFAULT_CONFIG, copies: int = 0,
+    lines: Sequence[Line[SceneClaim]], objects: Sequence[TrueObject], by_name: dict[str, tuple[int, ...]],
+    copies_of: dict[int, tuple[int, ...]], config: RewardConfig = DEFAULT_CONFIG, copies: int = 0,
+    strict: bool = False,
 ) -> tuple[float, tuple[Verdict, ...]]:
     """r_G (paper eq. 3): r_G = max(0, min(1, w_g * sum_i s_i) - w_g p_g * n_bad); range [0, 1].
 
     s_i = 1/2 soft(label_i, scene_label(x, y))
           + 1/2 max(0, 1 - ||(x_i - x, y_i - y, d_i - size)|| / (256 sqrt 3))
-    for a line matched to a scene object of its name, true values clipped into [0, 256]. Among
-    same-named objects the first k lines of the name (k = number of such objects) are assigned with
-    the least total (x, y, size) distance. Bad lines: the common ones (`bad_lines`: no line limit, a
-    number outside [0, 256], a repeated line), `nonexistent` (name not in the scene), `duplicate`
-    (more lines of a name than objects of it).
+    for a line matched to a scene object of its name, true values clipped into [0, 255]. Among
+    same-named objects the first k lines of the name (k = number of such distinct objects) are
+    assigned with the least total (x, y, size) distance. Bad lines: the common ones (`bad_lines`: no
+    line limit, a number outside [0, 256], a repeated line), `nonexistent` (name not in the scene),
+    `duplicate` (more lines of a name than objects of it). A repeat of the line matched to an object
+    with coincident copies is `coincident` (neither scored nor bad), once per copy.
+    Strict: s_i = soft(label_i, true label) * exp(-distance / STRICT_GROUNDING_SCALE) and
+    r_G = max(0, min(1, sum_i s_i / n_objects) - w_g p_g * n_bad).
     """
     reasons = bad_lines(lines, None, _scene_in_range, lambda c: c)
     verdicts: list[Verdict | None] = []
     taken: dict[str, int] = {}  # eligible lines so far, per name
     shared: dict[str, list[int]] = {}  # eligible lines of names that several objects share
+    repeats: list[int] = []  # lines repeating an earlier line word for word
+    first: dict[SceneClaim, int] = {}
     for k, line in enumerate(lines):
         claim, reason = line.claim, reasons[k]
-        columns = None if claim is None else truth.by_name.get(claim.name)
+        if reason is DUPLICATE and copies_of:
+            repeats.append(k)
+            verdicts.append(None)
+            continue
+        columns = None if claim is None else by_name.get(claim.name)
         if reason is None and columns is None:
             reason = NONEXISTENT
         elif reason is None and taken.get(claim.name, 0) >= len(columns):  # type: ignore[union-attr, arg-type]
@@ -186,24 +228,40 @@ def _grounding(
         if reason is not None:
             verdicts.append(_verdict(line.index, line.text, reason, 0.0, None))
             continue
+        first.setdefault(claim, k)  # type: ignore[arg-type]
         taken[claim.name] = taken.get(claim.name, 0) + 1  # type: ignore[union-attr]
         if len(columns) == 1:  # type: ignore[arg-type]
             j = columns[0]  # type: ignore[index]
-            verdicts.append(_scene_verdict(line, truth.objects[j], j))
+            verdicts.append(_scene_verdict(line, objects[j], j, strict))
         else:
             shared.setdefault(claim.name, []).append(k)  # type: ignore[union-attr]
             verdicts.append(None)
     for name, rows in shared.items():
-        columns = truth.by_name[name]
-        distances = [[_scene_distance(lines[k].claim, truth.objects[j]) for j in columns]  # type: ignore[arg-type]
+        columns = by_name[name]
+        distances = [[_scene_distance(lines[k].claim, objects[j]) for j in columns]  # type: ignore[arg-type]
                      for k in rows]
         for row, col in enumerate(min_cost_assignment(distances)):
-            verdicts[rows[row]] = _scene_verdict(lines[rows[row]], truth.objects[columns[col]], columns[col])
-    return _weighted(verdicts, config.w_grounding, config.p_grounding, copies, "scene_answer")
+            verdicts[rows[row]] = _scene_verdict(lines[rows[row]], objects[columns[col]], columns[col], strict)
+    if repeats:
+        spare = {j: list(c) for j, c in copies_of.items()}
+        for k in repeats:
+            k0 = first.get(lines[k].claim)  # type: ignore[arg-type]
+            match = None if k0 is None else verdicts[k0].match  # type: ignore[union-attr]
+            left = spare.get(match) if match is not None else None  # type: ignore[arg-type]
+            if left:
+                verdicts[k] = _verdict(lines[k].index, lines[k].text, COINCIDENT, 0.0, left.pop(0))
+            else:
+                verdicts[k] = _verdict(lines[k].index, lines[k].text, DUPLICATE, 0.0, None)
+    cost = config.w_grounding * config.p_grounding
+    if strict:
+        n = sum(len(v) for v in by_name.values())
+        return _weighted(verdicts, 1.0 / n if n else 0.0, cost, copies, "scene_answer")
+    return _weighted(verdicts, config.w_grounding, cost, copies, "scene_answer")
 
 
 def _collision(
     lines: Sequence[Line[CollisionClaim]], truth: Truth, config: RewardConfig = DEFAULT_CONFIG, copies: int = 0,
+    strict: bool = False,
 ) -> tuple[float, tuple[Verdict, ...]]:
     """r_C (paper eq. 4): r_C = max(0, min(1, w_c * sum_i c_i) - w_c p_c * n_bad); range [0, 1].
 
@@ -216,6 +274,9 @@ def _collision(
     (target neither in the scene nor an event's), `no_event` (no event of that subject),
     `wrong_target`, `wrong_template` (the template is not true of the event), `wrong_direction`,
     `duplicate` (only an already matched event fits).
+    Strict: c_i = exp(-||point_i - point|| / STRICT_CONTACT_SCALE) and
+    r_C = max(0, min(1, sum_i c_i / n_events) - w_c p_c * n_bad), n_events = the events a line can
+    match, at most `max_collision_lines`.
     """
     reasons = bad_lines(lines, config.max_collision_lines, _point_in_range,
                         lambda c: (c.subject, c.target, c.kind, c.direction, c.rotation, c.x, c.y))
@@ -240,7 +301,8 @@ def _collision(
             fits = True
             if j not in used:
                 px, py = event.point
-                c = max(0.0, 1.0 - math.hypot(claim.x - px, claim.y - py) / CONTACT_NORM)  # type: ignore[union-attr]
+                distance = math.hypot(claim.x - px, claim.y - py)  # type: ignore[union-attr]
+                c = math.exp(-distance / STRICT_CONTACT_SCALE) if strict else max(0.0, 1.0 - distance / CONTACT_NORM)
                 if c > best_score:
                     best, best_score = j, c
         if best is not None:
@@ -260,11 +322,16 @@ def _collision(
         else:
             reason = WRONG_TARGET
         verdicts.append(_verdict(line.index, line.text, reason, 0.0, None))
-    return _weighted(verdicts, config.w_collision, config.p_collision, copies, "causal_actions_answer")
+    cost = config.w_collision * config.p_collision
+    if strict:
+        n = min(config.max_collision_lines, sum(1 for e in truth.events if e.templates))
+        return _weighted(verdicts, 1.0 / n if n else 0.0, cost, copies, "causal_actions_answer")
+    return _weighted(verdicts, config.w_collision, cost, copies, "causal_actions_answer")
 
 
 def _placement(
     lines: Sequence[Line[PlacementClaim]], truth: Truth, config: RewardConfig = DEFAULT_CONFIG, copies: int = 0,
+    strict: bool = False,
 ) -> tuple[float, tuple[Verdict, ...]]:
     """r_P (paper eq. 5): r_P = max(0, min(1, w_p * sum_i soft(label_i, true_i)) - w_p p_p * n_bad), in [0, 1].
 
@@ -288,39 +355,49 @@ def _placement(
         j = None if claim.reference == WHOLE_SCENE else truth.reference(claim.reference)  # type: ignore[union-attr]
         s = soft(claim.label, truth.placement_label(j))  # type: ignore[union-attr, arg-type]
         verdicts.append(_verdict(line.index, line.text, MATCHED, s, j))
-    r_p, out = _weighted(verdicts, config.w_placement, config.p_placement, copies, "placement_answer")
+    cost = config.w_placement * config.p_placement
+    if strict:
+        n = min(config.max_placement_lines, 1 + len(truth.by_name))
+        r_p, out = _weighted(verdicts, 1.0 / n if n else 0.0, cost, copies, "placement_answer")
+    else:
+        r_p, out = _weighted(verdicts, config.w_placement, cost, copies, "placement_answer")
     return (0.0 if truth.action is None else r_p), out
 
 
 def _weighted(
-    verdicts: Sequence[Verdict | None], weight: float, penalty: float, copies: int, section: str,
+    verdicts: Sequence[Verdict | None], weight: float, cost: float, copies: int, section: str,
 ) -> tuple[float, tuple[Verdict, ...]]:
-    """max(0, min(1, w * sum(matched scores)) - w * p * n_bad) and the verdicts.
+    """max(0, min(1, weight * sum(matched scores)) - cost * n_bad) and the verdicts.
 
-    The sum is capped at 1 before the penalties, so a bad line costs w * p even when the good lines
-    alone would pass 1. Each earlier copy of the section (`copies`) is one more bad line.
+    The sum is capped at 1 before the penalties, so a bad line costs `cost` (w * p) even when the
+    good lines alone would pass 1. Each earlier copy of the section (`copies`) is one more bad line;
+    `coincident` lines are neither.
     """
     total, bad = 0.0, copies
     for v in verdicts:
-        if v.reason == MATCHED:  # type: ignore[union-attr]
+        reason = v.reason  # type: ignore[union-attr]
+        if reason == MATCHED:
             total += v.score  # type: ignore[union-attr]
-        else:
+        elif reason != COINCIDENT:
             bad += 1
     out = tuple(verdicts)
     if copies:
         out += (Verdict(-1, _COPY_TEXT.format(section), REPEATED_SECTION, 0.0, None),) * copies
-    return _clamp(min(1.0, weight * total) - weight * penalty * bad), out  # type: ignore[return-value]
+    return _clamp(min(1.0, weight * total) - cost * bad), out  # type: ignore[return-value]
 
 
 def _clamp(value: float) -> float:
     return 0.0 if value <= 0.0 else (1.0 if value >= 1.0 else value)
 
 
-def _scene_verdict(line: Line[SceneClaim], obj: TrueObject, j: int) -> Verdict:
-    """A matched scene line: s = 1/2 soft(label, scene label) + 1/2 max(0, 1 - distance / (256 sqrt 3))."""
-    s = 0.5 * soft(line.claim.label, obj.label) + 0.5 * max(  # type: ignore[union-attr]
-        0.0, 1.0 - _scene_distance(line.claim, obj) / GROUNDING_NORM)  # type: ignore[arg-type]
-    return _verdict(line.index, line.text, MATCHED, s, j)
+def _scene_verdict(line: Line[SceneClaim], obj: TrueObject, j: int, strict: bool = False) -> Verdict:
+    """A matched scene line: s = 1/2 soft(label, scene label) + 1/2 max(0, 1 - distance / (256 sqrt 3));
+    strict: s = soft(label, scene label) * exp(-distance / STRICT_GROUNDING_SCALE)."""
+    label = soft(line.claim.label, obj.label)  # type: ignore[union-attr]
+    distance = _scene_distance(line.claim, obj)  # type: ignore[arg-type]
+    if strict:
+        return _verdict(line.index, line.text, MATCHED, label * math.exp(-distance / STRICT_GROUNDING_SCALE), j)
+    return _verdict(line.index, line.text, MATCHED, 0.5 * label + 0.5 * max(0.0, 1.0 - distance / GROUNDING_NORM), j)
 
 
 def _scene_distance(claim: SceneClaim, obj: TrueObject) -> float:
