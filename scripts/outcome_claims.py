@@ -31,6 +31,9 @@ TEMPLATE_TEXT = {
 }
 GIF = 'curl -o t.gif "http://localhost:8000/simulate.gif?env=phyre&task_id={task}&action={action}"'
 EXTRA_FIXTURES = 6  # outcomes beyond one per template, for variety in the tests
+# Scenes whose truth needs care (docs/outcome.md): coincident identical objects (00013, 00019), bodies
+# outside the picture (00020), jars (00005), and a bar pushed without turning (Collision on a bar).
+SCENE_FIXTURES = ("00013", "00019", "00020", "00005")
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -67,6 +70,13 @@ def main(argv: list[str] | None = None) -> int:
                     examples[key] = (row["task_id"], row["action"], outcome.to_dict())
             if len(extra) < EXTRA_FIXTURES and n % 97 == 1:
                 extra.append(outcome.to_dict())
+            template = row["task_id"][:5]
+            if template in SCENE_FIXTURES and template not in examples:
+                examples[template] = (row["task_id"], row["action"], outcome.to_dict())  # type: ignore[index]
+            bar_push = any(e.subject == ACTION and e.target.endswith("BAR") and COLLISION in e.truth(outcome.env)[0]
+                           and e.rotation is None for e in outcome.events)
+            if bar_push and "bar push" not in examples:
+                examples["bar push"] = (row["task_id"], row["action"], outcome.to_dict())  # type: ignore[index]
             if args.limit and n >= args.limit:
                 break
 
@@ -85,7 +95,8 @@ def main(argv: list[str] | None = None) -> int:
     print("\nCollision directions true (share of rollouts):",
           ", ".join(f"{s} {d} {c / max(n, 1):.1%}" for (s, d), c in sorted(directions.items())))
     if args.fixture is not None:
-        outcomes = [examples[key][2] for key in ROWS if key in examples] + extra
+        keys = [*ROWS, *SCENE_FIXTURES, "bar push"]
+        outcomes = [examples[key][2] for key in keys if key in examples] + extra  # type: ignore[index]
         args.fixture.write_text(json.dumps(outcomes, indent=1) + "\n", encoding="utf-8")
         print(f"wrote {len(outcomes)} outcomes to {args.fixture}", file=sys.stderr)
     return 0

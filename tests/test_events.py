@@ -33,16 +33,33 @@ def test_directions(motion, expected, why) -> None:
 @pytest.mark.parametrize("subject, target, static, dirs, turn, expected, why", [
     ("ACTION", "BLACK BAR", True, ("RIGHT",), None, ("block",), "static: the ball is deflected, nothing else"),
     ("ACTION", "GREEN BALL", False, ("RIGHT",), "CLOCKWISE", ("collision",), "a ball is pushed, never rotated"),
-    ("ACTION", "GREEN BALL", False, (), None, (), "a ball at rest after the contact: nothing true"),
-    ("ACTION", "GRAY BAR", False, ("UP",), "CLOCKWISE", ("rotation", "support"), "a bar turned and held up"),
-    ("ACTION", "GRAY BAR", False, ("RIGHT",), None, (), "a bar pushed sideways: the prompt has no template"),
+    ("ACTION", "GREEN BALL", False, (), None, ("block",), "a ball left at rest: the red ball is stopped by it"),
+    ("ACTION", "GRAY BAR", False, ("UP",), "CLOCKWISE", ("collision", "rotation", "support"),
+     "a bar lifted while it turns: pushed UP, rotated and held up"),
+    ("ACTION", "GRAY BAR", False, ("RIGHT",), None, ("collision",), "a bar pushed sideways without turning"),
+    ("ACTION", "GREEN BAR", False, ("DOWN",), None, ("collision",), "a bar pushed DOWN without turning"),
+    ("ACTION", "GRAY BAR", False, (), "CLOCKWISE", ("rotation",), "a bar turned in place"),
+    ("ACTION", "GRAY BAR", False, (), None, ("block",), "a bar that does not move: the ball is stopped"),
     ("ACTION", "BLUE JAR", None, ("LEFT",), None, ("collision",), "unknown static: taken as dynamic"),
     ("CHAIN", "GREEN BALL", False, ("LEFT",), None, ("collision",), "the green ball moves"),
     ("CHAIN", "GREEN BALL", False, (), None, ("block",), "the green ball is stopped"),
-    ("CHAIN", "GREEN BAR", False, ("DOWN",), "COUNTER-CLOCKWISE", ("rotation",), "a green bar turns"),
+    ("CHAIN", "GREEN BAR", False, ("DOWN",), "COUNTER-CLOCKWISE", ("collision", "rotation"),
+     "a green bar falls and turns"),
+    ("CHAIN", "GREEN BAR", False, (), "COUNTER-CLOCKWISE", ("rotation",), "a green bar turns in place"),
+    ("CHAIN", "GREEN BAR", False, ("LEFT",), None, ("collision",), "a green bar slides without turning"),
+    ("CHAIN", "GREEN BAR", False, (), None, ("block",), "a green bar stopped"),
 ])
 def test_templates(subject, target, static, dirs, turn, expected, why) -> None:
     assert claims.templates(subject, target, static, dirs, turn) == expected, why
+
+
+@pytest.mark.parametrize("subject", ["ACTION", "CHAIN"])
+@pytest.mark.parametrize("target", ["GREEN BALL", "BLUE JAR", "GRAY BAR", "BLACK BAR"])
+@pytest.mark.parametrize("static", [True, False, None])
+@pytest.mark.parametrize("dirs", [(), ("LEFT",), ("DOWN",), ("RIGHT", "UP")])
+@pytest.mark.parametrize("turn", [None, "CLOCKWISE"])
+def test_every_event_has_a_true_template(subject, target, static, dirs, turn) -> None:
+    assert claims.templates(subject, target, static, dirs, turn)
 
 
 def test_old_format_events_derive_their_claims() -> None:

@@ -243,7 +243,7 @@ def test_an_outcome_built_from_lists_is_read_every_time() -> None:
     (Line, (3, "text", None)),
     (Verdict, (0, "a line", "matched", 0.25, 2)),
     (SceneClaim, ("GREEN BALL", "LEFT", 71.0, 94.0, 24.0)),
-    (TrueObject, ("BLUE JAR", 1.0, 2.0, 3.0, "TOP", (0.0, 0.0, 4.0, 4.0))),
+    (TrueObject, ("BLUE JAR", 1.0, 2.0, 3.0, "TOP", (0.0, 0.0, 4.0, 4.0), 1.5, 2.5, 0, True)),
 ])
 def test_a_made_object_is_the_dataclass_s_own(cls: type, values: tuple) -> None:
     made, built = maker(cls)(*values), cls(*values)

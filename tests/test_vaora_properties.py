@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import sys
 import time
 from dataclasses import replace
 from pathlib import Path
@@ -115,18 +116,34 @@ def test_time_is_linear_on_adversarial_input(k: int) -> None:
     assert large < 32 * small + 0.02  # half way to quadratic on a log scale, and room for a busy machine
 
 
-def test_time_is_linear_in_section_lines() -> None:
-    def cost(n: int) -> float:
-        text = "<scene_answer>\n" + "[GREEN BALL] is at [LEFT] [7, 9] with size [2] x\n" * n + "</scene_answer>"
-        config = RewardConfig(max_completion_chars=len(text))
-        best = float("inf")
-        for _ in range(3):
-            start = time.perf_counter()
-            score(text, OUTCOME, P, config)
-            best = min(best, time.perf_counter() - start)
-        return best
+def _calls(text: str, config: RewardConfig) -> int:
+    """Function calls (Python and C) that scoring `text` makes: a count of the work, independent of the load."""
+    count = 0
 
-    assert cost(8000) < 16 * cost(1000)  # 8x the lines: about 8x the time (GC adds some), far from 64x
+    def hook(frame, event, arg) -> None:  # noqa: ANN001
+        nonlocal count
+        if event in ("call", "c_call"):
+            count += 1
+
+    sys.setprofile(hook)
+    try:
+        score(text, OUTCOME, P, config)
+    finally:
+        sys.setprofile(None)
+    return count
+
+
+@pytest.mark.parametrize("line", [
+    "[GREEN BALL] is at [LEFT] [7, 9] with size [2] x",  # one malformed line, repeated
+    "[GREEN BALL] is at [LEFT] [{}, 9] with size [2]",  # distinct lines of one name: duplicates
+    "[PINK BALL {}] is at [LEFT] [7, 9] with size [2]",  # distinct absent names
+])
+def test_work_is_linear_in_section_lines(line: str) -> None:
+    def calls(n: int) -> int:
+        text = "<scene_answer>\n" + "".join(line.format(k) + "\n" for k in range(n)) + "</scene_answer>"
+        return _calls(text, RewardConfig(max_completion_chars=len(text)))
+
+    assert calls(8000) < 10 * calls(1000)  # 8x the lines: 8x the calls and a constant, far from 64x
 
 
 BAD_LINES = {

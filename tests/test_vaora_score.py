@@ -77,7 +77,8 @@ def test_paper_phyre_example() -> None:
 
 def test_paper_vtools_example() -> None:
     b = score((TRACES / "vtools.txt").read_text(), _outcome("vtools"), 0.9)
-    assert b.grounding == pytest.approx(0.8)  # four exact lines
+    # Four lines; the two bars' `size [256]` are 1 px off the truth clipped to 255, what the prompt lets say.
+    assert b.grounding == pytest.approx(0.2 * (2 + 2 * _g(1, 0, 0, 1)))
     assert b.collision == pytest.approx(_clamp(0.6 * (_c(2, -18) + 1)))  # 1.17 clamps to 1
     # WHOLE SCENE: (160, 54) is TOP; GRAY JAR bbox x1 = 162 >= 160, so TOP (not TOP-RIGHT) of the jar.
     assert b.placement == pytest.approx(0.3 * (1 + SOFT1))
@@ -305,7 +306,7 @@ def test_to_dict_has_the_same_keys_and_is_json() -> None:
     for text in ("", (TRACES / "phyre.txt").read_text(), "<action>[1, 2, 3]</action>", "\x00" * 100):
         d = score(text, _outcome(), P).to_dict()
         assert set(d) == keys
-        assert set(d["details"]) == {"scene", "collision", "placement", "action", "truncated", "n_bad"}
+        assert set(d["details"]) == {"scene", "collision", "placement", "action", "truncated", "n_bad", "omitted"}
         assert json.loads(json.dumps(d, allow_nan=False)) == d
 
 
@@ -471,8 +472,10 @@ def test_docs_examples_of_the_2_0_rules() -> None:
     b = score(copy, o, P)
     assert b.placement == pytest.approx(0.2) and b.details.placement[-1].reason == "repeated_section"
     clipped = replace(o, objects=(*o.objects[:3], replace(o.objects[3], y=260.3, size=256.05)))
-    line = "[BLACK BAR] is at [BOTTOM-RIGHT] [200, 256] with size [256]"
+    line = "[BLACK BAR] is at [BOTTOM-RIGHT] [200, 255] with size [255]"  # the truth clipped to 0-255
     assert score(_completion(scene=line), clipped, P).details.scene[0].score == pytest.approx(1.0)
+    line = "[BLACK BAR] is at [BOTTOM-RIGHT] [200, 256] with size [256]"  # valid, but 1 px off in y and size
+    assert score(_completion(scene=line), clipped, P).details.scene[0].score == pytest.approx(_g(1, 0, 1, 1))
     bar = replace(o.events[0], target="BLACK BAR", direction="RIGHT", point=(60.0, 106.0))
     lines = ("The [RED BALL] should [DEFLECT] the [BLACK BAR] at the contact point [60, 106].\n"
              "The [RED BALL] should [PUSH] the [BLACK BAR] at the contact point [60, 106] to push it towards [RIGHT].")

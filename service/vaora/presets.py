@@ -35,7 +35,10 @@ class Preset:
     strict: bool = False
 
     def combine(self, p: float, r_g: float, r_c: float, r_p: float, solved: bool) -> tuple[float, float]:
-        """(gated, grounding) of this preset from the gate p and the measured r_G, r_C, r_P."""
+        """(gated, grounding) of this preset from the gate p and the measured r_G, r_C, r_P.
+
+        `solved` is true only for a SOLVED outcome of the completion's own valid action (`score_reasoning`).
+        """
         if self.binary:
             return (1.0 if solved else 0.0), 0.0
         gated = p * (1.0 + (r_p if self.placement else 0.0) + (r_c if self.collision else 0.0))

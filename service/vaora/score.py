@@ -107,7 +107,8 @@ def score_reasoning(
     r_p, placement_verdicts = _placement(reasoning.placements, truth, config, copies[2], strict)
     p = gate(reasoning, outcome, p)
     solved = outcome.status is SimulationStatus.SOLVED
-    gated, grounding = variant.combine(p, r_g, r_c, r_p, solved)
+    executed = reasoning.action_error is None and outcome.action is not None
+    gated, grounding = variant.combine(p, r_g, r_c, r_p, solved and executed)
     invalid = outcome.status is SimulationStatus.INVALID
     action_verdict = reasoning.action_error or ("invalid" if invalid else "ok")
     details = _details(scene_verdicts, collision_verdicts, placement_verdicts, action_verdict, reasoning.truncated)
@@ -134,10 +135,11 @@ def gate(reasoning: Reasoning, outcome: Outcome, p: float | None) -> float:
     """The gate p of the visual-action rewards (paper eq. 6, Sec. 3.3): the expert's success probability.
 
     p = clamp(p, 0, 1); p = 0 when the action is missing, unparsable or out of range
-    (x, y in [0, 255], r in [2, 32]), when the simulator reported INVALID, or when p is unknown (None).
-    Range [0, 1].
+    (x, y in [0, 255], r in [2, 32]), when nothing was executed (`outcome.action` None) or the
+    simulator reported INVALID, or when p is unknown (None). Range [0, 1].
     """
-    if reasoning.action_error is not None or outcome.status is SimulationStatus.INVALID or p is None:
+    if (reasoning.action_error is not None or outcome.action is None or outcome.status is SimulationStatus.INVALID
+            or p is None):
         return 0.0
     return _clamp(float(p)) if math.isfinite(p) else 0.0
 

@@ -183,6 +183,7 @@ def score_job(job: RewardJob) -> Scored | ItemError:
     """Parse (once per chunk), simulate or take the caller's outcome, ask the chosen expert for p, score."""
     import sim
     from service.vaora import parse, score_reasoning
+    from service.vaora.executed import executed_outcome
     from sim.events import build_outcome
     from sim.outcome import SimulationStatus
 
@@ -197,6 +198,8 @@ def score_job(job: RewardJob) -> Scored | ItemError:
         else:
             outcome, hit = _outcome(env, job.task_id, reasoning.action, "pixel", job.tool)
             rollouts, hits = int(not hit), int(hit)
+    else:  # the caller's outcome counts only for the completion's own action
+        outcome = executed_outcome(reasoning, outcome)
     choice = job.expert
     if choice.name == OUTCOME:
         p = job.p
