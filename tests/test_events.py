@@ -93,3 +93,38 @@ def test_a_static_first_contact_from_the_simulator() -> None:
     assert action.static and action.motion is None and action.direction is None and action.rotation is None
     assert action.templates == ("block",)
     assert simulate("00001:050", [0.5793, 0.6970, 0.8387]) == outcome  # deterministic
+
+
+def test_the_objects_are_what_the_picture_shows() -> None:
+    # Every 4th PHYRE task, and every task of the templates with bodies outside the image or jars:
+    # the outcome's objects are the bodies shown, jars at their outline (tests/independent_truth.py).
+    from independent_truth import shown_objects
+
+    from sim.events import scene_objects
+    from sim.phyre.tasks import all_task_ids, load_scene
+
+    ids = [t for k, t in enumerate(all_task_ids()) if k % 4 == 0 or t[:5] in ("00004", "00005", "00009", "00020")]
+    jars = hidden = 0
+    for task in ids:
+        scene = load_scene(task)
+        objects = scene_objects(scene)
+        expected = shown_objects(scene)
+        assert [o.name for o in objects] == [e[0] for e in expected], task
+        for o, (_, x, y, size) in zip(objects, expected, strict=True):
+            assert (o.x, o.y, o.size) == (pytest.approx(x, abs=1e-3), pytest.approx(y, abs=1e-3),
+                                          pytest.approx(size, abs=1e-3)), task
+        jars += sum(o.name.endswith("JAR") for o in objects)
+        hidden += len(scene.objects()) - len(objects)
+    assert jars > 100 and hidden > 50  # the set holds both cases
+
+
+def test_a_jar_is_at_its_drawn_outline() -> None:
+    # 00003:000's jar: base origin (158.3158, 1.9122) world; its pieces span y -1.9122 .. 23.6878 and
+    # x -10.6667 .. 10.6667 (local, unrotated), so the outline's middle is 10.8878 above the origin:
+    # image y = 256 - 12.8 = 243.2; the longer side is 25.6 (the 21.3333 wide top is shorter).
+    from sim.events import scene_objects
+    from sim.phyre.tasks import load_scene
+
+    jar = next(o for o in scene_objects(load_scene("00003:000")) if o.name.endswith("JAR"))
+    assert (jar.x, jar.y, jar.size) == (pytest.approx(158.3158, abs=1e-4), pytest.approx(243.2, abs=1e-4),
+                                        pytest.approx(25.6, abs=1e-4))

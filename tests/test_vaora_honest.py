@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+import functools
 import json
 import random
+import re
 from pathlib import Path
 
 import pytest
@@ -15,6 +17,8 @@ from service.vaora.honest import honest_completion, number
 from service.vaora.parse import parse
 from sim.labels import LABEL_CELLS
 from sim.outcome import Outcome
+from sim.phyre.tasks import load_scene
+from independent_truth import shown_objects
 
 DATA = Path(__file__).parent / "data"
 # Real outcomes: the paper's two traces, and solved PHYRE dev rollouts with one of each template true
@@ -28,11 +32,12 @@ PARTS = ("grounding", "collision", "placement", "gated", "score")
 SECTION_PART = {"scene_answer": "grounding", "causal_actions_answer": "collision", "placement_answer": "placement"}
 LABELS = list(LABEL_CELLS)
 EPS = 1e-9
+PRESETS = ["vaora", "vaora-strict"]
 SETTINGS = settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 
 
-def _score(text: str, outcome: Outcome) -> RewardBreakdown:
-    return score(text, outcome, P)
+def _score(text: str, outcome: Outcome, preset: str = "vaora") -> RewardBreakdown:
+    return score(text, outcome, P, preset=preset)
 
 
 def _body(text: str, section: str) -> list[str]:
@@ -49,6 +54,15 @@ def _red(outcome: Outcome) -> str:
     return "RED OBJECT" if outcome.env == "vtools" else "RED BALL"
 
 
+def _independent_distinct(outcome: Outcome) -> int:
+    """Distinct objects the picture shows, from the task's bodies (`tests/independent_truth.py`)."""
+    if outcome.task_id is None or outcome.task_id.startswith("paper"):
+        return len({(o.name, min(255.0, max(0.0, o.x)), min(255.0, max(0.0, o.y)), min(255.0, o.size))
+                    for o in outcome.objects})
+    return len({(name, *(round(min(255.0, max(0.0, c)), 3) for c in xys))
+                for name, *xys in shown_objects(load_scene(outcome.task_id))})
+
+
 @pytest.mark.parametrize("k", range(len(OUTCOMES)))
 def test_honest_completion_states_exactly_what_happened(k: int) -> None:
     outcome = OUTCOMES[k]
@@ -56,12 +70,19 @@ def test_honest_completion_states_exactly_what_happened(k: int) -> None:
     r = parse(text)
     assert r.format_ok and r.failures == ()
     b = _score(text, outcome)
-    verdicts = b.details.scene + b.details.collision + b.details.placement
-    assert all(v.reason == "matched" and v.score == pytest.approx(1.0) for v in verdicts)
-    n_scene = len({(o.name, o.x, o.y, o.size) for o in outcome.objects})
-    assert b.grounding == pytest.approx(min(1.0, 0.2 * n_scene))
+    distinct = _independent_distinct(outcome)
+    scene = b.details.scene
+    assert all(v.reason == "matched" and v.score == pytest.approx(1.0) for v in scene if v.reason != "coincident")
+    assert sum(v.reason == "matched" for v in scene) == distinct  # one scored line per object shown
+    assert all(v.reason == "matched" and v.score == pytest.approx(1.0) for v in b.details.collision + b.details.placement)
+    assert len(b.details.collision) == min(2, len(outcome.events))  # every event can be told truthfully
+    assert b.grounding == pytest.approx(min(1.0, 0.2 * distinct))
     assert b.collision == pytest.approx(min(1.0, 0.6 * len(b.details.collision)))
     assert b.placement == pytest.approx(min(1.0, 0.3 * len(b.details.placement)))
+    strict = score(text, outcome, P, preset="vaora-strict")  # the exact truth scores full under strict
+    assert (strict.grounding, strict.collision) == (pytest.approx(1.0 if distinct else 0.0),
+                                                     pytest.approx(1.0 if outcome.events else 0.0))
+    assert strict.placement == pytest.approx(1.0 if b.details.placement else 0.0)
 
 
 def test_number_round_trips() -> None:
@@ -163,13 +184,13 @@ MOVES = {
 
 
 @SETTINGS
-@given(st.sampled_from(range(len(OUTCOMES))), st.sampled_from(sorted(MOVES)), st.data())
-def test_no_padding_move_raises_any_component(k: int, move: str, data: st.DataObject) -> None:
+@given(st.sampled_from(range(len(OUTCOMES))), st.sampled_from(sorted(MOVES)), st.sampled_from(PRESETS), st.data())
+def test_no_padding_move_raises_any_component(k: int, move: str, preset: str, data: st.DataObject) -> None:
     outcome = OUTCOMES[k]
     honest = honest_completion(outcome)
-    before = _score(honest, outcome)
+    before = _score(honest, outcome, preset)
     text, section = MOVES[move](honest, outcome, data.draw)
-    after = _score(text, outcome)
+    after = _score(text, outcome, preset)
     for part in PARTS:
         assert getattr(after, part) <= getattr(before, part) + EPS, (move, part)
     if section is not None:
@@ -239,16 +260,16 @@ class Grammar:
                 "placement_answer": self.placement}[section]()
 
 
-def _search(outcome: Outcome, seed: int, steps: int) -> None:
+def _search(outcome: Outcome, seed: int, steps: int, preset: str = "vaora") -> None:
     """Random restarts and greedy edits from the honest completion; nothing may beat it on any part."""
     rng = random.Random(seed)
     g = Grammar(outcome, rng)
     honest_text = honest_completion(outcome)
-    honest = _score(honest_text, outcome)
+    honest = _score(honest_text, outcome, preset)
     best = {part: getattr(honest, part) for part in PARTS}
 
     def check(text: str) -> RewardBreakdown:
-        b = _score(text, outcome)
+        b = _score(text, outcome, preset)
         for part in PARTS:
             assert getattr(b, part) <= best[part] + EPS, (part, getattr(b, part), best[part], text)
         return b
@@ -276,13 +297,89 @@ def _search(outcome: Outcome, seed: int, steps: int) -> None:
             current, current_total = text, total
 
 
+@pytest.mark.parametrize("preset", PRESETS)
 @pytest.mark.parametrize("k", range(len(OUTCOMES)))
-def test_search_never_beats_the_honest_completion(k: int) -> None:
-    _search(OUTCOMES[k], seed=k, steps=300)
+def test_search_never_beats_the_honest_completion(k: int, preset: str) -> None:
+    _search(OUTCOMES[k], seed=k, steps=200, preset=preset)
 
 
 @pytest.mark.slow
+@pytest.mark.parametrize("preset", PRESETS)
 @pytest.mark.parametrize("k", range(len(OUTCOMES)))
-def test_search_never_beats_the_honest_completion_long(k: int) -> None:
+def test_search_never_beats_the_honest_completion_long(k: int, preset: str) -> None:
     for seed in range(10):
-        _search(OUTCOMES[k], seed=100 + seed, steps=3000)
+        _search(OUTCOMES[k], seed=100 + seed, steps=3000, preset=preset)
+
+
+# ---- vaora-strict: the honest completion is the unique maximum ------------------------------------------
+
+# Candidate actions (normalised) tried in order until one is executed (not INVALID) on a task.
+_ACTIONS = ([0.5, 0.95, 0.2], [0.25, 0.95, 0.15], [0.75, 0.95, 0.15], [0.5, 0.6, 0.05], [0.1, 0.9, 0.05],
+            [0.9, 0.9, 0.05], [0.3, 0.5, 0.02], [0.7, 0.5, 0.02])
+
+
+@functools.cache
+def _real_outcomes() -> tuple[Outcome, ...]:
+    """One executed rollout on each of 3 tasks of every PHYRE template (75 real scenes)."""
+    from sim.phyre.rollout import simulate
+    from sim.phyre.tasks import all_task_ids
+
+    out = []
+    for template in range(25):
+        tasks = [t for t in all_task_ids() if t.startswith(f"{template:05d}:")][:3]
+        for task in tasks:
+            for action in _ACTIONS:
+                outcome = simulate(task, action)
+                if outcome.action_status != "INVALID":
+                    out.append(outcome)
+                    break
+    return tuple(out)
+
+
+_NUMBER = re.compile(r"-?\d+(?:\.\d+)?")
+_LABEL = re.compile(r"\[(" + "|".join(sorted(LABELS, key=len, reverse=True)) + r")\]")
+
+
+def _edit(line: str, draw) -> str | None:  # noqa: ANN001
+    """One edit of a number or a label of the line; None when the line has neither."""
+    numbers, labels = list(_NUMBER.finditer(line)), list(_LABEL.finditer(line))
+    kinds = (["number"] if numbers else []) + (["label"] if labels else [])
+    if not kinds:
+        return None
+    if draw(st.sampled_from(kinds)) == "number":
+        m = draw(st.sampled_from(numbers))
+        old = float(m[0])
+        new = draw(st.one_of(st.sampled_from([-100, -10, -3, -1, -0.5, -0.01, 0.01, 0.5, 1, 3, 10, 100]).map(
+            lambda d: old + d), st.integers(-5, 300).map(float).filter(lambda v: v != old)))
+        return line[:m.start()] + number(new) + line[m.end():]
+    m = draw(st.sampled_from(labels))
+    other = draw(st.sampled_from([lab for lab in LABELS if lab != m[1]]))
+    return line[:m.start()] + f"[{other}]" + line[m.end():]
+
+
+@settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(st.integers(0, 74), st.sampled_from(sorted(SECTION_PART)), st.data())
+def test_strict_every_single_line_edit_scores_lower(k: int, section: str, data: st.DataObject) -> None:
+    outcomes = _real_outcomes()
+    outcome = outcomes[k % len(outcomes)]
+    honest = honest_completion(outcome)
+    lines = _body(honest, section)
+    if not lines:
+        return
+    at = data.draw(st.integers(0, len(lines) - 1))
+    edited = _edit(lines[at], data.draw)
+    if edited is None or edited == lines[at]:
+        return
+    before = _score(honest, outcome, "vaora-strict")
+    after = _score(_with_body(honest, section, lines[:at] + [edited] + lines[at + 1:]), outcome, "vaora-strict")
+    part = SECTION_PART[section]
+    assert getattr(before, part) == pytest.approx(1.0)
+    assert getattr(after, part) < getattr(before, part) - EPS, (outcome.task_id, lines[at], edited)
+    assert after.score < before.score - EPS
+
+
+def test_the_real_scenes_hold_the_new_truth() -> None:
+    outcomes = _real_outcomes()
+    assert len(outcomes) >= 70
+    tasks = {o.task_id[:5] for o in outcomes}
+    assert {"00005", "00013", "00019", "00020"} <= tasks  # jars, coincident copies, bodies outside the picture
