@@ -1,6 +1,6 @@
 """How many typical 1-2 KB completions per second one core parses and scores with the VAORA rewards.
 
-Usage: python benchmarks/reward_speed.py [--n 2000] [--repeats 7] [--against c61ec00] [--rounds 2]
+Usage: python benchmarks/reward_speed.py [--n 2000] [--repeats 7] [--against 23a2ef9] [--rounds 2]
 
 Prints one JSON line: completions/s from the min and the median of the repeats (wall clock, and CPU
 time of the timing process, which a busy shared machine does not inflate), for parse + score and for
@@ -14,7 +14,8 @@ completions/s/core.
 `--against REV` times the same completions through the code of another revision in the same run
 (its `service/vaora` and `sim` from `git archive`), alternating with this tree's in `--rounds`
 subprocesses so both see the same machine load, and reports the ratios of CPU-time rates (this tree
-over REV, at the min of the repeats). The default is c61ec00, the last vaora-reward/1.0 code.
+over REV, at the min of the repeats), and REV's 1 MB times beside this tree's. The default is
+23a2ef9, the last vaora-reward/2.0 code.
 
 It also times 1 MB completions (the default cap), min of the repeats, wall and CPU ms: the paper's
 trace with 1 MB of reasoning; 1 MB of one malformed scene line repeated; and 1 MB of distinct
@@ -42,7 +43,7 @@ from pathlib import Path
 from typing import Any
 
 ROOT = Path(__file__).resolve().parents[1]
-BASELINE = "c61ec00"  # the last vaora-reward/1.0 code, before truth.py and the bad-line rule
+BASELINE = "23a2ef9"  # the last vaora-reward/2.0 code (c61ec00: the last 1.0 code)
 SEED = 0  # fixed inputs
 P = 0.5  # the gate: any fixed p costs the same
 TRACES = ROOT / "tests" / "data" / "paper_traces"
@@ -218,7 +219,7 @@ def main() -> None:
         for k in range(args.rounds):
             sides["this"].append(_worker(ROOT, args, long=k == 0))
             if args.against:
-                sides["against"].append(_worker(Path(tmp), args, long=False))
+                sides["against"].append(_worker(Path(tmp), args, long=k == 0))
 
     def pooled(side: str, key: str) -> tuple[list[float], list[float]]:
         runs = sides[side]
@@ -231,7 +232,8 @@ def main() -> None:
     result["long"] = first["long"]
     if args.against:
         result["against"] = {"rev": args.against, "reward_version": sides["against"][0]["reward_version"],
-                             **{key: _rates(*pooled("against", key)) for key in TIMED}}
+                             **{key: _rates(*pooled("against", key)) for key in TIMED},
+                             "long": sides["against"][0]["long"]}
         result["cpu_ratio_at_min"] = {key: round(result[key]["cpu_per_s_at_min"]
                                                  / result["against"][key]["cpu_per_s_at_min"], 3) for key in TIMED}
     result.update({

@@ -243,8 +243,9 @@ def test_the_papers_trace_against_its_outcome(page: Any, server: Any, http: http
         assert verdicts(a, section) == [(v["text"], v["reason"]) for v in api["details"][section]]
     assert [r for _, r in verdicts(a, "scene")] == ["matched"] * 3
 
-    # Each preset side by side, equal to the preset module's composition of the measured parts.
-    for name in REWARD_PRESETS:
+    # Each preset side by side, equal to the preset module's composition of the measured parts
+    # (vaora-strict measures its own parts, which a paper breakdown does not hold).
+    for name in (n for n in REWARD_PRESETS if not get_preset(n).strict):
         row = find(a, f".presets tr[data-preset='{name}']")
         gated, grounding, total = (json.loads(td.get_attribute("data-value")) for td in find_all(row, "td"))
         want = get_preset(name).combine(

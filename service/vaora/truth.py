@@ -79,11 +79,6 @@ class Truth:
     action: tuple[float, float] | None
     copies: dict[int, tuple[int, ...]] = field(default_factory=dict)
 
-    @property
-    def n_objects(self) -> int:
-        """How many distinct objects the picture shows (coincident copies count once)."""
-        return sum(len(v) for v in self.by_name.values())
-
     def reference(self, name: str) -> int | None:
         """The one object a placement's reference `name` means: of the visible objects with that name,
         the one whose real centre is nearest the executed action's centre (ties: the first). None if
