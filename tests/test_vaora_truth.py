@@ -14,7 +14,7 @@ import pytest
 
 from service.vaora import SECTIONS, parse, score, score_reasoning
 from service.vaora.executed import executed_outcome
-from service.vaora.score import grounding_score
+from service.vaora.grounding import grounding_score
 from service.vaora.truth import TrueObject
 from sim.outcome import Action, Event, Outcome, SceneObject, SimulationStatus
 from sim.phyre.rollout import simulate

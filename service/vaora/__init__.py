@@ -6,7 +6,8 @@ from service.vaora.grammar import CollisionClaim, PlacementClaim, SceneClaim
 from service.vaora.labels import normalize_label, soft
 from service.vaora.parse import SECTIONS, Line, Reasoning, parse, parse_action
 from service.vaora.presets import DEFAULT_PRESET, PRESETS, REWARD_PRESETS, Preset, get_preset
-from service.vaora.score import bad_lines, gate, score, score_reasoning
+from service.vaora.rules import bad_lines
+from service.vaora.score import gate, score, score_reasoning
 from service.vaora.trainer import GatedReward, GroundingReward, VaoraReward
 
 __all__ = [

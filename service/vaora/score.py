@@ -3,23 +3,16 @@
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Hashable, Sequence
-from typing import Any
+from collections.abc import Sequence
 
-from service.vaora.assign import min_cost_assignment
 from service.vaora.breakdown import (
-    COINCIDENT,
     DUPLICATE,
-    MAX_VERDICTS,
     MATCHED,
+    MAX_VERDICTS,
+    NEUTRAL,
     NO_ACTION,
     NO_EVENT,
-    NEUTRAL,
     NONEXISTENT,
-    OUT_OF_RANGE,
-    OVER_LIMIT,
-    REPEATED_SECTION,
-    UNPARSED,
     WRONG_DIRECTION,
     WRONG_TARGET,
     WRONG_TEMPLATE,
@@ -30,26 +23,26 @@ from service.vaora.breakdown import (
 from service.vaora.config import (
     CONTACT_NORM,
     DEFAULT_CONFIG,
-    GROUNDING_NORM,
     SCENE_VALUE_MAX,
     SCENE_VALUE_MIN,
     STRICT_CONTACT_SCALE,
-    STRICT_GROUNDING_SCALE,
     RewardConfig,
 )
 from service.vaora.frozen import maker
-from service.vaora.grammar import CHAIN_SUBJECT, ROTATE, VERBS, CollisionClaim, PlacementClaim, SceneClaim
+from service.vaora.grammar import CHAIN_SUBJECT, ROTATE, VERBS, CollisionClaim, PlacementClaim
+from service.vaora.grounding import grounding_score, scene_score
 from service.vaora.labels import soft
 from service.vaora.parse import Line, Reasoning, parse
 from service.vaora.presets import DEFAULT_PRESET, get_preset
-from service.vaora.truth import TrueEvent, TrueObject, Truth, index_objects, truth_of
+from service.vaora.rules import bad_lines, clamp, weighted
+from service.vaora.truth import TrueEvent, Truth, truth_of
 from sim.claims import BLOCK, COLLISION, ROTATION
 from sim.labels import WHOLE_SCENE
 from sim.outcome import Outcome, SimulationStatus
 
+__all__ = ["bad_lines", "gate", "grounding_score", "score", "score_reasoning"]
+
 _verdict = maker(Verdict)  # one per answer line: built through the slots (`service.vaora.frozen`)
-# What an earlier copy of an answer section reads as in the details (it is one bad line).
-_COPY_TEXT = "an earlier <{}> block (only the last one is read)"
 
 
 def score(
@@ -101,7 +94,7 @@ def score_reasoning(
     truth = truth_of(outcome)
     copies = reasoning.extra_blocks
     strict = variant.strict
-    r_g, scene_verdicts = _grounding(reasoning.scene, truth.objects, truth.by_name, truth.copies, config, copies[0],
+    r_g, scene_verdicts = scene_score(reasoning.scene, truth.objects, truth.by_name, truth.copies, config, copies[0],
                                      strict)
     r_c, collision_verdicts = _collision(reasoning.collisions, truth, config, copies[1], strict)
     r_p, placement_verdicts = _placement(reasoning.placements, truth, config, copies[2], strict)
@@ -141,124 +134,11 @@ def gate(reasoning: Reasoning, outcome: Outcome, p: float | None) -> float:
     if (reasoning.action_error is not None or outcome.action is None or outcome.status is SimulationStatus.INVALID
             or p is None):
         return 0.0
-    return _clamp(float(p)) if math.isfinite(p) else 0.0
-
-
-def bad_lines(
-    lines: Sequence[Line], limit: int | None, in_range: Callable[[Any], bool], key: Callable[[Any], Hashable],
-) -> list[str | None]:
-    """The section-independent bad-line rule: why each line is bad, or None when its section judges it.
-
-    In order: `over_limit` (the line's position is past the section's limit), `unparsed`,
-    `out_of_range` (a number outside what the section allows) and `duplicate` (its normalised
-    content, `key`, repeats an earlier line of the section). Every section scores through this.
-    """
-    seen: set[Hashable] = set()
-    reasons: list[str | None] = []
-    for k, line in enumerate(lines):
-        claim = line.claim
-        if limit is not None and k >= limit:
-            reasons.append(OVER_LIMIT)
-        elif claim is None:
-            reasons.append(UNPARSED)
-        elif not in_range(claim):
-            reasons.append(OUT_OF_RANGE)
-        else:
-            content = key(claim)
-            reasons.append(DUPLICATE if content in seen else None)
-            seen.add(content)
-    return reasons
-
-
-def _scene_in_range(c: SceneClaim) -> bool:
-    return (SCENE_VALUE_MIN <= c.x <= SCENE_VALUE_MAX and SCENE_VALUE_MIN <= c.y <= SCENE_VALUE_MAX
-            and SCENE_VALUE_MIN <= c.size <= SCENE_VALUE_MAX)
+    return clamp(float(p)) if math.isfinite(p) else 0.0
 
 
 def _point_in_range(c: CollisionClaim) -> bool:
     return SCENE_VALUE_MIN <= c.x <= SCENE_VALUE_MAX and SCENE_VALUE_MIN <= c.y <= SCENE_VALUE_MAX
-
-
-def grounding_score(
-    lines: Sequence[Line[SceneClaim]], objects: Sequence[TrueObject], config: RewardConfig = DEFAULT_CONFIG,
-    strict: bool = False,
-) -> tuple[float, tuple[Verdict, ...]]:
-    """r_G of scene lines against a plain list of true objects (any environment's scene lines).
-
-    `TrueObject.group` and `visible` say which objects are coincident copies and which are not
-    shown; `truth.index_objects` builds the same index `Truth` holds. Returns (r_G, verdicts).
-    """
-    by_name, copies = index_objects(objects)
-    return _grounding(lines, objects, by_name, copies, config, 0, strict)
-
-
-def _grounding(
-    lines: Sequence[Line[SceneClaim]], objects: Sequence[TrueObject], by_name: dict[str, tuple[int, ...]],
-    copies_of: dict[int, tuple[int, ...]], config: RewardConfig = DEFAULT_CONFIG, copies: int = 0,
-    strict: bool = False,
-) -> tuple[float, tuple[Verdict, ...]]:
-    """r_G (paper eq. 3): r_G = max(0, min(1, w_g * sum_i s_i) - w_g p_g * n_bad); range [0, 1].
-
-    s_i = 1/2 soft(label_i, scene_label(x, y))
-          + 1/2 max(0, 1 - ||(x_i - x, y_i - y, d_i - size)|| / (256 sqrt 3))
-    for a line matched to a scene object of its name, true values clipped into [0, 255]. Among
-    same-named objects the first k lines of the name (k = number of such distinct objects) are
-    assigned with the least total (x, y, size) distance. Bad lines: the common ones (`bad_lines`: no
-    line limit, a number outside [0, 256], a repeated line), `nonexistent` (name not in the scene),
-    `duplicate` (more lines of a name than objects of it). A repeat of the line matched to an object
-    with coincident copies is `coincident` (neither scored nor bad), once per copy.
-    Strict: s_i = soft(label_i, true label) * exp(-distance / STRICT_GROUNDING_SCALE) and
-    r_G = max(0, min(1, sum_i s_i / n_objects) - w_g p_g * n_bad).
-    """
-    reasons = bad_lines(lines, None, _scene_in_range, lambda c: c)
-    verdicts: list[Verdict | None] = []
-    taken: dict[str, int] = {}  # eligible lines so far, per name
-    shared: dict[str, list[int]] = {}  # eligible lines of names that several objects share
-    repeats: list[int] = []  # lines repeating an earlier line word for word
-    first: dict[SceneClaim, int] = {}
-    for k, line in enumerate(lines):
-        claim, reason = line.claim, reasons[k]
-        if reason is DUPLICATE and copies_of:
-            repeats.append(k)
-            verdicts.append(None)
-            continue
-        columns = None if claim is None else by_name.get(claim.name)
-        if reason is None and columns is None:
-            reason = NONEXISTENT
-        elif reason is None and taken.get(claim.name, 0) >= len(columns):  # type: ignore[union-attr, arg-type]
-            reason = DUPLICATE
-        if reason is not None:
-            verdicts.append(_verdict(line.index, line.text, reason, 0.0, None))
-            continue
-        first.setdefault(claim, k)  # type: ignore[arg-type]
-        taken[claim.name] = taken.get(claim.name, 0) + 1  # type: ignore[union-attr]
-        if len(columns) == 1:  # type: ignore[arg-type]
-            j = columns[0]  # type: ignore[index]
-            verdicts.append(_scene_verdict(line, objects[j], j, strict))
-        else:
-            shared.setdefault(claim.name, []).append(k)  # type: ignore[union-attr]
-            verdicts.append(None)
-    for name, rows in shared.items():
-        columns = by_name[name]
-        distances = [[_scene_distance(lines[k].claim, objects[j]) for j in columns]  # type: ignore[arg-type]
-                     for k in rows]
-        for row, col in enumerate(min_cost_assignment(distances)):
-            verdicts[rows[row]] = _scene_verdict(lines[rows[row]], objects[columns[col]], columns[col], strict)
-    if repeats:
-        spare = {j: list(c) for j, c in copies_of.items()}
-        for k in repeats:
-            k0 = first.get(lines[k].claim)  # type: ignore[arg-type]
-            match = None if k0 is None else verdicts[k0].match  # type: ignore[union-attr]
-            left = spare.get(match) if match is not None else None  # type: ignore[arg-type]
-            if left:
-                verdicts[k] = _verdict(lines[k].index, lines[k].text, COINCIDENT, 0.0, left.pop(0))
-            else:
-                verdicts[k] = _verdict(lines[k].index, lines[k].text, DUPLICATE, 0.0, None)
-    cost = config.w_grounding * config.p_grounding
-    if strict:
-        n = sum(len(v) for v in by_name.values())
-        return _weighted(verdicts, 1.0 / n if n else 0.0, cost, copies, "scene_answer")
-    return _weighted(verdicts, config.w_grounding, cost, copies, "scene_answer")
 
 
 def _collision(
@@ -327,8 +207,8 @@ def _collision(
     cost = config.w_collision * config.p_collision
     if strict:
         n = min(config.max_collision_lines, sum(1 for e in truth.events if e.templates))
-        return _weighted(verdicts, 1.0 / n if n else 0.0, cost, copies, "causal_actions_answer")
-    return _weighted(verdicts, config.w_collision, cost, copies, "causal_actions_answer")
+        return weighted(verdicts, 1.0 / n if n else 0.0, cost, copies, "causal_actions_answer")
+    return weighted(verdicts, config.w_collision, cost, copies, "causal_actions_answer")
 
 
 def _placement(
@@ -360,50 +240,10 @@ def _placement(
     cost = config.w_placement * config.p_placement
     if strict:
         n = min(config.max_placement_lines, 1 + len(truth.by_name))
-        r_p, out = _weighted(verdicts, 1.0 / n if n else 0.0, cost, copies, "placement_answer")
+        r_p, out = weighted(verdicts, 1.0 / n if n else 0.0, cost, copies, "placement_answer")
     else:
-        r_p, out = _weighted(verdicts, config.w_placement, cost, copies, "placement_answer")
+        r_p, out = weighted(verdicts, config.w_placement, cost, copies, "placement_answer")
     return (0.0 if truth.action is None else r_p), out
-
-
-def _weighted(
-    verdicts: Sequence[Verdict | None], weight: float, cost: float, copies: int, section: str,
-) -> tuple[float, tuple[Verdict, ...]]:
-    """max(0, min(1, weight * sum(matched scores)) - cost * n_bad) and the verdicts.
-
-    The sum is capped at 1 before the penalties, so a bad line costs `cost` (w * p) even when the
-    good lines alone would pass 1. Each earlier copy of the section (`copies`) is one more bad line;
-    `coincident` lines are neither.
-    """
-    total, bad = 0.0, copies
-    for v in verdicts:
-        reason = v.reason  # type: ignore[union-attr]
-        if reason == MATCHED:
-            total += v.score  # type: ignore[union-attr]
-        elif reason != COINCIDENT:
-            bad += 1
-    out = tuple(verdicts)
-    if copies:
-        out += (Verdict(-1, _COPY_TEXT.format(section), REPEATED_SECTION, 0.0, None),) * copies
-    return _clamp(min(1.0, weight * total) - cost * bad), out  # type: ignore[return-value]
-
-
-def _clamp(value: float) -> float:
-    return 0.0 if value <= 0.0 else (1.0 if value >= 1.0 else value)
-
-
-def _scene_verdict(line: Line[SceneClaim], obj: TrueObject, j: int, strict: bool = False) -> Verdict:
-    """A matched scene line: s = 1/2 soft(label, scene label) + 1/2 max(0, 1 - distance / (256 sqrt 3));
-    strict: s = soft(label, scene label) * exp(-distance / STRICT_GROUNDING_SCALE)."""
-    label = soft(line.claim.label, obj.label)  # type: ignore[union-attr]
-    distance = _scene_distance(line.claim, obj)  # type: ignore[arg-type]
-    if strict:
-        return _verdict(line.index, line.text, MATCHED, label * math.exp(-distance / STRICT_GROUNDING_SCALE), j)
-    return _verdict(line.index, line.text, MATCHED, 0.5 * label + 0.5 * max(0.0, 1.0 - distance / GROUNDING_NORM), j)
-
-
-def _scene_distance(claim: SceneClaim, obj: TrueObject) -> float:
-    return math.sqrt((claim.x - obj.x) ** 2 + (claim.y - obj.y) ** 2 + (claim.size - obj.size) ** 2)
 
 
 def _template(claim: CollisionClaim) -> str:
