@@ -76,7 +76,8 @@ def scene_score(
         if reason is not None:
             verdicts.append(_verdict(line.index, line.text, reason, 0.0, None))
             continue
-        first.setdefault(claim, k)  # type: ignore[arg-type]
+        if copies_of:
+            first.setdefault(claim, k)  # type: ignore[arg-type]
         taken[claim.name] = taken.get(claim.name, 0) + 1  # type: ignore[union-attr]
         if len(columns) == 1:  # type: ignore[arg-type]
             j = columns[0]  # type: ignore[index]

@@ -115,9 +115,9 @@ def score_reasoning(
 def _details(scene: tuple[Verdict, ...], collision: tuple[Verdict, ...], placement: tuple[Verdict, ...],
              action: str, truncated: bool) -> Details:
     """The per-line details, each section's verdicts cut to the first MAX_VERDICTS (the rest counted)."""
-    sections = (scene, collision, placement)
-    if all(len(v) <= MAX_VERDICTS for v in sections):
+    if len(scene) <= MAX_VERDICTS and len(collision) <= MAX_VERDICTS and len(placement) <= MAX_VERDICTS:
         return Details(scene, collision, placement, action, truncated)
+    sections = (scene, collision, placement)
     n_bad = tuple(sum(v.reason not in NEUTRAL for v in verdicts) for verdicts in sections)
     omitted = tuple(max(0, len(v) - MAX_VERDICTS) for v in sections)
     return Details(scene[:MAX_VERDICTS], collision[:MAX_VERDICTS], placement[:MAX_VERDICTS], action, truncated,
