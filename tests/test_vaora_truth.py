@@ -230,3 +230,19 @@ def test_a_megabyte_of_bad_lines_keeps_a_small_breakdown() -> None:
     assert len(d["scene"]) == 256 and d["omitted"]["scene"] == 20_000 - 256
     assert d["n_bad"]["scene"] == 20_000 and b.grounding == 0.0
     assert len(json.dumps(b.to_dict())) < 100_000
+
+
+@pytest.mark.parametrize("expert", ["outcome", "sim", "none"])
+@pytest.mark.parametrize("preset", ["vaora", "binary", STRICT])
+def test_the_worker_scores_a_callers_outcome_only_for_its_own_action(expert: str, preset: str) -> None:
+    from service.vaora import DEFAULT_CONFIG
+    from service.work.jobs import ExpertChoice, RewardJob
+    from service.work.reward import score_job
+
+    placement = "[RED BALL] is located at the [TOP-LEFT] of the [WHOLE SCENE]."
+    for action, paid in (("[51, 39, 23]", True), ("[120, 39, 23]", False), ("", False)):
+        job = RewardJob(_completion(placement=placement, action=action), DEFAULT_CONFIG, preset, ExpertChoice(expert),
+                        outcome=_paper(), p=P)
+        scored = score_job(job)
+        assert (scored.breakdown.gated > 0) is paid, (action, preset, expert)
+        assert scored.breakdown.grounding == score(_completion(action=action), _paper(), P, preset=preset).grounding
