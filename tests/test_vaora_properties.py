@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import json
 import sys
-import time
+from collections.abc import Callable
 from dataclasses import replace
 from pathlib import Path
 
@@ -99,38 +99,33 @@ ADVERSARIAL = [  # each builds an input of about n copies of a hostile unit
 ]
 
 
-def _cost(text: str) -> float:
-    best = float("inf")
-    for _ in range(5):
-        start = time.perf_counter()
-        _check(score(text, OUTCOME, P))
-        best = min(best, time.perf_counter() - start)
-    return best
-
-
-@pytest.mark.parametrize("k", range(len(ADVERSARIAL)))
-def test_time_is_linear_on_adversarial_input(k: int) -> None:
-    # 8x the input: about 8x the time (a quadratic parser would take 64x). The absolute time of a
-    # 1 MB completion is a benchmark's business (benchmarks/reward_speed.py), not a test's.
-    small, large = _cost(ADVERSARIAL[k](20_000)), _cost(ADVERSARIAL[k](160_000))
-    assert large < 32 * small + 0.02  # half way to quadratic on a log scale, and room for a busy machine
-
-
-def _calls(text: str, config: RewardConfig) -> int:
-    """Function calls (Python and C) that scoring `text` makes: a count of the work, independent of the load."""
+def _calls(run: Callable[[], object]) -> int:
+    """Python and C function calls made by `run()`: a count of work that no busy machine changes."""
     count = 0
 
-    def hook(frame, event, arg) -> None:  # noqa: ANN001
+    def profile(frame: object, event: str, arg: object) -> None:
         nonlocal count
         if event in ("call", "c_call"):
             count += 1
 
-    sys.setprofile(hook)
+    sys.setprofile(profile)
     try:
-        score(text, OUTCOME, P, config)
+        run()
     finally:
         sys.setprofile(None)
     return count
+
+
+def _cost(text: str) -> int:
+    return _calls(lambda: _check(score(text, OUTCOME, P)))
+
+
+@pytest.mark.parametrize("k", range(len(ADVERSARIAL)))
+def test_work_is_linear_on_adversarial_input(k: int) -> None:
+    # 8x the input: at most about 8x the calls (a quadratic parser would make 64x). Time itself is a
+    # benchmark's business (benchmarks/reward_speed.py times the 1 MB worst cases), not a test's.
+    small, large = _cost(ADVERSARIAL[k](20_000)), _cost(ADVERSARIAL[k](160_000))
+    assert large <= 10 * small + 200
 
 
 @pytest.mark.parametrize("line", [
@@ -139,11 +134,12 @@ def _calls(text: str, config: RewardConfig) -> int:
     "[PINK BALL {}] is at [LEFT] [7, 9] with size [2]",  # distinct absent names
 ])
 def test_work_is_linear_in_section_lines(line: str) -> None:
-    def calls(n: int) -> int:
+    def cost(n: int) -> int:
         text = "<scene_answer>\n" + "".join(line.format(k) + "\n" for k in range(n)) + "</scene_answer>"
-        return _calls(text, RewardConfig(max_completion_chars=len(text)))
+        config = RewardConfig(max_completion_chars=len(text))
+        return _calls(lambda: score(text, OUTCOME, P, config))
 
-    assert calls(8000) < 10 * calls(1000)  # 8x the lines: 8x the calls and a constant, far from 64x
+    assert cost(8000) <= 10 * cost(1000)  # 8x the lines: about 8x the calls, far from 64x
 
 
 BAD_LINES = {
