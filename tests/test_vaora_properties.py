@@ -128,9 +128,14 @@ def test_work_is_linear_on_adversarial_input(k: int) -> None:
     assert large <= 10 * small + 200
 
 
-def test_work_is_linear_in_section_lines() -> None:
+@pytest.mark.parametrize("line", [
+    "[GREEN BALL] is at [LEFT] [7, 9] with size [2] x",  # one malformed line, repeated
+    "[GREEN BALL] is at [LEFT] [{}, 9] with size [2]",  # distinct lines of one name: duplicates
+    "[PINK BALL {}] is at [LEFT] [7, 9] with size [2]",  # distinct absent names
+])
+def test_work_is_linear_in_section_lines(line: str) -> None:
     def cost(n: int) -> int:
-        text = "<scene_answer>\n" + "[GREEN BALL] is at [LEFT] [7, 9] with size [2] x\n" * n + "</scene_answer>"
+        text = "<scene_answer>\n" + "".join(line.format(k) + "\n" for k in range(n)) + "</scene_answer>"
         config = RewardConfig(max_completion_chars=len(text))
         return _calls(lambda: score(text, OUTCOME, P, config))
 

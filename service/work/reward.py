@@ -95,6 +95,7 @@ def score_job(job: RewardJob) -> Scored | ItemError:
     """Parse (once per chunk), simulate or take the caller's outcome, ask the chosen expert for p, score."""
     import sim
     from service.vaora import parse, score_reasoning
+    from service.vaora.executed import executed_outcome
     from sim.events import build_outcome
     from sim.outcome import SimulationStatus
 
@@ -109,6 +110,8 @@ def score_job(job: RewardJob) -> Scored | ItemError:
         else:
             outcome, hit = outcome_of(env, job.task_id, reasoning.action, COMPLETION_SPACE, job.tool)
             rollouts, hits = int(not hit), int(hit)
+    else:  # the caller's outcome counts only for the completion's own action
+        outcome = executed_outcome(reasoning, outcome)
     choice = job.expert
     kind = None if choice.name == OUTCOME else experts.get(choice.name)
     if kind is None:
