@@ -278,12 +278,8 @@ export class Pane {
   }
 
   async presets(base, breakdown) {
+    // Every preset's totals come from the server, which alone defines them (service/vaora/presets.py).
     const config = this.app.config;
-    if (!config.reward_field)
-      return {
-        source: "computed in the page from the measured components",
-        rows: config.presets.map((name) => [name, ...combine(name, breakdown)]),
-      };
     const { results } = await api("/reward", {
       items: config.presets.map((name) => ({ ...base, reward: name })),
     });

@@ -182,22 +182,3 @@ export class Verdicts {
     this.field(".totals").replaceChildren(...nodes);
   }
 }
-
-// The presets of service/vaora/presets.py, from a breakdown's measured parts (when /reward has no
-// `reward` field to ask for them): p(1 + r_P + r_C) and r_G, less what each ablation drops.
-function combine(name, b) {
-  const rG = b.r_grounding ?? b.grounding,
-    p = b.p_success;
-  const parts = {
-    vaora: [1, 1, 1],
-    "vaora-rg-rp": [1, 0, 1],
-    "vaora-rg-rc": [0, 1, 1],
-    "vaora-rg": [0, 0, 1],
-    eg: [0, 0, 0],
-  }[name];
-  if (name === "binary") return [b.success ? 1 : 0, 0, b.success ? 1 : 0];
-  if (!parts) return [null, null, null];
-  const gated = p * (1 + parts[0] * b.placement + parts[1] * b.collision),
-    grounding = parts[2] * rG;
-  return [gated, grounding, gated + grounding];
-}
