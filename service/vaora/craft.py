@@ -43,6 +43,8 @@ SHAPE_WORDS = {
 _ANSWER_TAG = re.compile(r"<\s{0,8}final_answer\s{0,8}>(.*?)<\s{0,8}/\s{0,8}final_answer\s{0,8}>", re.S | re.I)
 _STRIP = " \t\r\n\"'`*.!,;:()[]{}"
 _LEAD = re.compile(r"^(?:the answer is|answer:|a|an|the)\s+", re.I)
+_MOTION = re.compile(r"^\s*(?:[-*]\s*)?the chain actions cause the\s+\[[^\]]{1,40}\]\s+to move\b", re.I)
+_ENTER = re.compile(r"\benter(?:s)?\s+(?:the\s+)?\[([^\]]{1,40})\]", re.I)
 _CAUSAL = re.compile(r"^\s*(?:[-*]\s*)?the\s+\[([^\]]{1,40})\]\s+will\s+(.{1,60}?)\s+(?:the\s+)?\[([^\]]{1,40})\]", re.I)
 
 
@@ -181,12 +183,14 @@ def causal(completion: str, truth: CraftTruth) -> tuple[float, tuple[str, ...]]:
         if k >= MAX_CAUSAL_LINES or key in seen:
             verdict = "over_limit" if k >= MAX_CAUSAL_LINES else "duplicate"
         elif m is None:
-            verdict = "unchecked" if re.match(r"^\s*(?:[-*]\s*)?the\s+\[", line, re.I) else "unparsed"
+            verdict = "unchecked" if _MOTION.match(line) else "unparsed"
         else:
             a, verb, b = canonical_name(m.group(1)), m.group(2).lower(), canonical_name(m.group(3))
-            if "enter" in verb or "end" in verb:
-                verdict = ("true" if a in truth.entered else "false") if b == "BASKET" else "unchecked"
-            elif "move" in verb:
+            enter = _ENTER.search(line)
+            if enter is not None:
+                into = canonical_name(enter.group(1)).split()
+                verdict = ("true" if a in truth.entered else "false") if "BASKET" in into else "unchecked"
+            elif verb.startswith(("end", "move")) or "move" in verb:
                 verdict = "unchecked"
             else:
                 verdict = "true" if frozenset((a, b)) in truth.contacts else "false"
