@@ -24,3 +24,5 @@ nanobind_add_module(_core NB_STATIC NOMINSIZE src/phyre_core.cpp)
 target_compile_options(_core PRIVATE -ffp-contract=off)
 target_link_libraries(_core PRIVATE box2d)
 install(TARGETS _core LIBRARY DESTINATION phyre_native)
+
+include(craft.cmake)
