@@ -11,6 +11,7 @@ COMMAND_MODULES = (
     "service.commands.simulate",
     "service.commands.serve",
     "service.commands.reward",
+    "service.commands.craft",
     "expert.cli",
 )
 

@@ -11,6 +11,7 @@ from pathlib import Path
 
 from ._config import RETRY_TOTAL_ENV_VAR, URL_ENV_VAR, RetryPolicy, url_from_env
 from .client import AsyncClient, Client
+from .accuracy import CATEGORIES, accuracy_table, format_accuracy
 from .datasets import FORMATS, build_dataset
 from .errors import ItemError, VaoraError
 from .models import REWARD_PRESETS
@@ -79,7 +80,31 @@ def _parser() -> argparse.ArgumentParser:
         help="with --turns: a file of independent attempts (the --input format without --turns), reported "
         "next to it",
     )
+    acc = sub.add_parser("accuracy", help="CRAFT VQA accuracy per category and overall (the paper's table)")
+    acc.add_argument("--input", required=True, type=Path,
+                     help="JSONL: `score` output for env craft, or lines with task_id, category?, correct")
+    acc.add_argument("--url", help="where to look up categories for lines without one")
+    acc.add_argument("--method", default="model", help="the table's Method column")
+    acc.add_argument("--json", action="store_true", help="print JSON instead of a table")
     return parser
+
+
+def _accuracy(args: argparse.Namespace) -> int:
+    lines = _read_jsonl(args.input)
+    categories = None
+    if any(not line.get("category") for line in lines):
+        with Client(url_from_env(args.url)) as client:
+            categories = {t: c for c in CATEGORIES for t in client.tasks("craft", split=c)}
+    rows = accuracy_table(lines, categories)
+    if args.json:
+        print(json.dumps([{"name": r.name, "questions": r.questions, "correct": r.correct,
+                           "accuracy": r.accuracy} for r in rows]))
+    else:
+        print(format_accuracy(rows, args.method))
+    skipped = len(lines) - rows[-1].questions
+    if skipped:
+        print(f"{skipped} lines without a category or a correctness were skipped", file=sys.stderr)
+    return 0
 
 
 def _read_jsonl(path: Path) -> list[dict]:
@@ -205,6 +230,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             return EXIT_STOPPED if summary.stopped else 0
         if args.command == "dataset":
             return asyncio.run(_dataset(args))
+        if args.command == "accuracy":
+            return _accuracy(args)
         return _passk(args)
     except (VaoraError, ValueError, OSError) as exc:
         print(f"vaora-client {args.command}: {exc}", file=sys.stderr)
