@@ -27,6 +27,10 @@ PALETTE: dict[Color, tuple[int, int, int]] = {
     Color.BLACK: (0, 0, 0),
     Color.LIGHT_RED: (0xFC, 0xDF, 0xE3),
     Color.DARK_GRAY: (0x40, 0x40, 0x40),
+    # CRAFT's colours not in PHYRE (CRAFT's SimulationObject.h, getColor).
+    Color.BROWN: (129, 74, 25),
+    Color.CYAN: (41, 208, 208),
+    Color.YELLOW: (255, 238, 51),
 }
 GIF_FRAME_MS = 50  # 20 frames per second of GIF
 GIF_FRAME_EVERY = 6  # record one frame every 6 simulation steps (0.1 s in PHYRE)

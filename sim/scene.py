@@ -19,6 +19,10 @@ class Color(IntEnum):
     BLACK = 6
     LIGHT_RED = 7
     DARK_GRAY = 8  # not in PHYRE: Virtual Tools block zones
+    # Not in PHYRE: CRAFT's other object colours.
+    BROWN = 9
+    CYAN = 10
+    YELLOW = 11
 
 
 class ShapeType(IntEnum):
@@ -37,6 +41,13 @@ class ShapeType(IntEnum):
     TOOL = 14
     TRIANGLE = 15
     TRAPEZOID = 16
+    # Not in PHYRE: CRAFT kinds (its triangles are TRIANGLE).
+    CUBE = 17
+    CIRCLE = 18
+    PLATFORM = 19
+    BASKET = 20
+    RAMP = 21
+    GROUND = 22
 
 
 @dataclass(frozen=True, slots=True)

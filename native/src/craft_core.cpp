@@ -153,8 +153,15 @@ class Replay : public b2ContactListener {
     emit(kStart, -1, -1, -1);
   }
 
-  std::tuple<std::vector<std::tuple<int, int, int, int, int>>, std::vector<double>, std::vector<double>> run() {
+  using Result = std::tuple<std::vector<std::tuple<int, int, int, int, int>>, std::vector<double>, std::vector<double>,
+                            std::vector<double>>;
+
+  // `frameEvery` > 0 also records x, y, angle of every object after step 0, frameEvery, 2 frameEvery,
+  // ... and the last step (for pictures; it reads the bodies only).
+  Result run(int frameEvery) {
     std::vector<double> start = state();
+    std::vector<double> frames;
+    if (frameEvery > 0) recordFrame(frames);
     const float timeStep = 1.0f / 60.0f;
     std::vector<double> end;
     while (true) {
@@ -164,6 +171,7 @@ class Replay : public b2ContactListener {
       world_.SetSubStepping(false);
       world_.Step(timeStep, 8, 3);
       ++step_;
+      if (frameEvery > 0 && (step_ % frameEvery == 0 || step_ == stepCount_)) recordFrame(frames);
       if (step_ == stepCount_) {
         end = state();
         emit(kEnd, step_, -1, -1);
@@ -180,7 +188,7 @@ class Replay : public b2ContactListener {
       ordered.emplace_back(e.emitted, e.type, e.step, e.a, e.b);
       queue.pop();
     }
-    return {std::move(ordered), std::move(start), std::move(end)};
+    return {std::move(ordered), std::move(start), std::move(end), std::move(frames)};
   }
 
   void BeginContact(b2Contact* contact) override {
@@ -302,6 +310,11 @@ class Replay : public b2ContactListener {
     }
   }
 
+  void recordFrame(std::vector<double>& frames) const {
+    frames.push_back(step_);
+    for (b2Body* b : bodies_) frames.insert(frames.end(), {b->GetPosition().x, b->GetPosition().y, b->GetAngle()});
+  }
+
   std::vector<double> state() const {
     std::vector<double> out;
     out.reserve(bodies_.size() * kOutColumns);
@@ -357,10 +370,9 @@ std::vector<double> vertices(int shapeCode, int size) {
   return out;
 }
 
-std::tuple<std::vector<std::tuple<int, int, int, int, int>>, std::vector<double>, std::vector<double>> simulate(
-    const std::vector<double>& objects, int stepCount) {
+Replay::Result simulate(const std::vector<double>& objects, int stepCount, int frameEvery) {
   Replay replay(objects, stepCount);
-  return replay.run();
+  return replay.run(frameEvery);
 }
 
 }  // namespace
@@ -371,8 +383,10 @@ NB_MODULE(_core, m) {
   m.attr("OUT_COLUMNS") = kOutColumns;
   m.attr("MAX_POLYGON_VERTICES") = static_cast<int>(b2_maxPolygonVertices);
   m.attr("BOX2D_VERSION") = nb::make_tuple(b2_version.major, b2_version.minor, b2_version.revision);
-  m.def("simulate", &simulate, nb::arg("objects"), nb::arg("step_count"), nb::call_guard<nb::gil_scoped_release>(),
-        "Replay: events (emission index, type, step, object a, object b) in CRAFT's node order, start and end states");
+  m.def("simulate", &simulate, nb::arg("objects"), nb::arg("step_count"), nb::arg("frame_every") = 0,
+        nb::call_guard<nb::gil_scoped_release>(),
+        "Replay: events (emission index, type, step, object a, object b) in CRAFT's node order, start and end\n"
+        "states (12 columns an object), frames (step, then x, y, angle an object; empty unless frame_every > 0)");
   m.def("mass_data", &massData, nb::arg("shape"), nb::arg("size"), nb::arg("density") = 50.0f);
   m.def("vertices", &vertices, nb::arg("shape"), nb::arg("size"));
 }

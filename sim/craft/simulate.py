@@ -180,27 +180,46 @@ def _edges(nodes: list[dict[str, Any]], emitted: list[int], static: set[int]) ->
     return edges
 
 
-def simulate_output(scene_spec: Mapping[str, Any], step_count: int = STEP_COUNT) -> dict[str, Any]:
-    """One CRAFT simulation output (causal graph and scene states) replayed from a step-0 scene spec."""
+def _run(scene_spec: Mapping[str, Any], step_count: int, frame_every: int) -> tuple[dict[str, Any], list]:
     from craft_native import simulate as native_simulate
 
     if isinstance(step_count, bool) or not isinstance(step_count, int) or not 1 <= step_count <= MAX_STEPS:
         raise CraftSceneError(f"step_count must be an integer in [1, {MAX_STEPS}]", field="step_count")
     objects = _objects(scene_spec)
     rows = [_row(obj, f"scene_spec.objects[{i}]") for i, obj in enumerate(objects)]
-    events, start, end = native_simulate([v for row in rows for v in row], step_count)
+    events, start, end, flat = native_simulate([v for row in rows for v in row], step_count, frame_every)
     nodes = [
         {"id": emitted + 1, "objects": [o for o in (a, b) if o >= 0], "step": step, "type": EVENT_TYPES[kind]}
         for emitted, kind, step, a, b in events
     ]
     static = {obj["uniqueID"] for obj in objects if obj["bodyType"] == 0}
     edges = _edges(nodes, [e[0] for e in events], static)
-    return {
+    output = {
         "causal_graph": {"nodes": nodes, "edges": edges},
         "scene_states": [{"step": 0, "scene": _scene_json(objects, start)},
                          {"step": step_count, "scene": _scene_json(objects, end)}],
         "video_filename": "",
     }
+    width = 1 + 3 * len(objects)
+    frames = [
+        (int(flat[k]), tuple(tuple(flat[k + 1 + 3 * i: k + 4 + 3 * i]) for i in range(len(objects))))
+        for k in range(0, len(flat), width)
+    ]
+    return output, frames
+
+
+def simulate_output(scene_spec: Mapping[str, Any], step_count: int = STEP_COUNT) -> dict[str, Any]:
+    """One CRAFT simulation output (causal graph and scene states) replayed from a step-0 scene spec."""
+    return _run(scene_spec, step_count, 0)[0]
+
+
+def simulate_frames(scene_spec: Mapping[str, Any], frame_every: int,
+                    step_count: int = STEP_COUNT) -> tuple[dict[str, Any], list[tuple[int, tuple]]]:
+    """The output plus poses (x, y, angle of each object, in scene order) at step 0, every
+    `frame_every` steps and the last step; recording reads the bodies only, so the run is the same."""
+    if isinstance(frame_every, bool) or not isinstance(frame_every, int) or not 1 <= frame_every <= MAX_STEPS:
+        raise CraftSceneError(f"frame_every must be an integer in [1, {MAX_STEPS}]", field="frame_every")
+    return _run(scene_spec, step_count, frame_every)
 
 
 def _differing_events(source: dict[str, Any], other: dict[str, Any], removed: int, ignored: set[int]) -> list[int]:
