@@ -84,7 +84,13 @@ def _vtools() -> Environment:
     return VToolsEnvironment(engine=os.environ.get(VTOOLS_ENGINE_VARIABLE, "chipmunk-js"))
 
 
-_FACTORIES: dict[str, Callable[[], Environment]] = {"phyre": _phyre, "vtools": _vtools}
+def _craft() -> Environment:
+    from sim.craft.environment import CraftEnvironment
+
+    return CraftEnvironment()
+
+
+_FACTORIES: dict[str, Callable[[], Environment]] = {"phyre": _phyre, "vtools": _vtools, "craft": _craft}
 
 
 def names() -> tuple[str, ...]:

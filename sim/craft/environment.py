@@ -1,8 +1,8 @@
 """CRAFT as an `sim.registry.Environment`: a task is one question about one video's scene.
 
-Task ids are "<video_index>:<question_index>" (a bare "<video_index>" names the video's scene). The
-scenes and questions are the dev set in CRAFT's formats (scenes.jsonl, questions.jsonl) in the
-reference folder (`sim.craft.reference`). There is no action: `simulate` replays the scene itself.
+Task ids are "<video_index>:<question_index>"; the question sets (the shipped evaluation set, or
+the dev set in the reference folder) are `sim.craft.questions.tasks.CraftTasks`. This module adds
+the physics and the pictures. There is no action: `simulate` replays the video itself.
 """
 
 from __future__ import annotations
@@ -18,24 +18,23 @@ from sim.events import scene_objects
 from sim.outcome import Outcome
 from sim.replay import Replay
 from sim.scene import Scene
-from sim.craft.reference import read_jsonl, reference_dir, reference_file
+from sim.craft.reference import reference_dir
 from sim.craft.scene import frame_of_poses, scene_from_state
 from sim.craft.simulate import STEP_COUNT, simulate_frames
 
 ACTION_SPACES = ("none",)
-SPLITS = ("dev",)
 GIF_FRAME_EVERY = 6  # 0.1 s of simulation a GIF frame
 
 
 class UnknownCraftTaskError(SimError):
-    """No such CRAFT task (video or question)."""
+    """No such CRAFT task."""
 
     field = "task_id"
 
 
 class CraftEnvironment:
-    """CRAFT's videos and questions; `folder` holds scenes.jsonl and questions.jsonl (default: the
-    reference folder, read when first needed)."""
+    """CRAFT's questions and videos. `folder` holds questions.jsonl and scenes.jsonl (gzipped or not);
+    default: the shipped evaluation set, else the dev set in the reference folder."""
 
     name = "craft"
     action_spaces = ACTION_SPACES
@@ -43,44 +42,34 @@ class CraftEnvironment:
     def __init__(self, folder: Path | None = None) -> None:
         self._folder = folder
 
-    @property
-    def folder(self) -> Path:
-        """Where the scenes and questions are read from."""
-        return self._folder if self._folder is not None else reference_dir()
-
     @cached_property
-    def _scenes(self) -> dict[int, Mapping[str, Any]]:
-        return {int(line["video_index"]): line for line in read_jsonl(reference_file("scenes.jsonl", self.folder))}
+    def tasks(self) -> Any:
+        """The question set (`CraftTasks`), read once."""
+        from sim.craft.questions.tasks import CraftTasks, shipped_dir
 
-    @cached_property
-    def _questions(self) -> dict[str, Mapping[str, Any]]:
-        lines = read_jsonl(reference_file("questions.jsonl", self.folder))
-        return {f"{q['video_index']}:{q['question_index']}": q for q in lines}
+        folder = self._folder
+        if folder is None:
+            shipped = shipped_dir()
+            folder = shipped if any(shipped.glob("questions.jsonl*")) else reference_dir()
+        return CraftTasks(folder)
 
     def task_ids(self, split: str | None = None) -> tuple[str, ...]:
-        """Every question of the dev set, as "<video_index>:<question_index>"."""
-        if split not in (None, *SPLITS):
-            raise UnknownCraftTaskError(f"unknown split {split!r}; known: {', '.join(SPLITS)}", field="split")
-        return tuple(self._questions)
+        """Every question, or those of one category."""
+        try:
+            return self.tasks.task_ids(split)
+        except ValueError as exc:
+            raise UnknownCraftTaskError(str(exc), field="split") from None
 
     def splits(self) -> tuple[str, ...]:
-        """Split names: dev."""
-        return SPLITS
-
-    def question(self, task_id: str) -> Mapping[str, Any]:
-        """The question record of a task (CRAFT's questions.jsonl line)."""
-        try:
-            return self._questions[task_id]
-        except (KeyError, TypeError):
-            raise UnknownCraftTaskError(f"unknown CRAFT question {task_id!r}") from None
+        """The categories: descriptive, counterfactual, enable, cause, prevent."""
+        return self.tasks.splits()
 
     def scene_line(self, task_id: str) -> Mapping[str, Any]:
-        """The scenes.jsonl line (controller and step-0 scene spec) of the task's video."""
-        video = str(task_id).split(":", 1)[0]
+        """The scenes.jsonl line (controller, step-0 scene spec) of the task's video."""
         try:
-            return self._scenes[int(video)]
-        except (KeyError, ValueError):
-            raise UnknownCraftTaskError(f"unknown CRAFT video {video!r} (task {task_id!r})") from None
+            return self.tasks.scene_line(task_id)
+        except (KeyError, TypeError) as exc:
+            raise UnknownCraftTaskError(str(exc.args[0]) if exc.args else f"unknown task {task_id!r}") from None
 
     def scene(self, task_id: str) -> Scene:
         """The initial scene of the task's video."""
@@ -100,7 +89,7 @@ class CraftEnvironment:
         _, frames = simulate_frames(line["scene_spec"], GIF_FRAME_EVERY, steps)
         outcome = Outcome(env=self.name, objects=scene_objects(scene), task_id=str(task_id), steps=steps)
         return Replay(outcome=outcome, scene=scene, action_body=None,
-                      frames=tuple(frame_of_poses(step, poses) for step, poses in frames))
+                      frames=tuple(frame_of_poses(scene, step, poses) for step, poses in frames))
 
     def simulate(self, task_id: str, action: Sequence[float] | None = None, action_space: str | None = None,
                  tool: str | None = None) -> Outcome:
@@ -120,7 +109,8 @@ class CraftEnvironment:
         return render.gif(rep.scene, None, rep.frames)
 
     def prompt(self, task_id: str, tool: str | None = None) -> str:
-        """The appendix CRAFT prompt with the task's question (the question engine's part)."""
-        from sim.craft.questions import prompt as craft_prompt  # type: ignore[import-not-found]
-
-        return craft_prompt.prompt_text(self.question(task_id)["question"])
+        """The appendix CRAFT prompt with the task's question."""
+        try:
+            return self.tasks.prompt(task_id)
+        except KeyError as exc:
+            raise UnknownCraftTaskError(str(exc.args[0]) if exc.args else f"unknown task {task_id!r}") from None

@@ -8,6 +8,7 @@ onto the 256x256 image as it does for every environment (5.12 px a unit).
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping, Sequence
 from dataclasses import replace
 from functools import cache
@@ -67,6 +68,16 @@ def _body(index: int, obj: Mapping[str, Any], pose: tuple[float, float, float] |
         raise CraftSceneError(f"objects[{index}]: unknown shape or size", field=f"objects[{index}]")
     x, y, angle = pose if pose is not None else (*obj["2dCoords"], obj["angle"])
     shapes = _shapes(shape, size)
+    if obj.get("bodyType") == 0 and isinstance(shapes[0], Polygon):
+        # A static body never moves: hold it at its outline's centre, unrotated, so that its position
+        # says where it is (the walls' and the ground's boxes sit far from their body origin).
+        c, s = math.cos(angle), math.sin(angle)
+        world = [tuple((x + c * px - s * py, y + s * px + c * py) for px, py in p.vertices) for p in shapes]
+        points = [v for poly in world for v in poly]
+        x = sum(p[0] for p in points) / len(points)
+        y = sum(p[1] for p in points) / len(points)
+        shapes = tuple(Polygon(tuple((px - x, py - y) for px, py in poly)) for poly in world)
+        angle = 0.0
     body = Body(
         index=index, color=COLORS.get(obj.get("color"), Color.BLACK), shape_type=KINDS[shape],
         dynamic=obj.get("bodyType") != 0, shapes=shapes, position=(x + SHIFT[0], y + SHIFT[1]), angle=angle,
@@ -92,6 +103,10 @@ def scene_from_state(scene_state: Mapping[str, Any], task_id: str = "") -> Scene
     )
 
 
-def frame_of_poses(step: int, poses: Sequence[tuple[float, float, float]]) -> Frame:
-    """A recorded CRAFT pose list (CRAFT world) as a Frame of the Scene's world."""
-    return Frame(step=step, poses=tuple((x + SHIFT[0], y + SHIFT[1], a) for x, y, a in poses))
+def frame_of_poses(scene: Scene, step: int, poses: Sequence[tuple[float, float, float]]) -> Frame:
+    """A recorded CRAFT pose list (CRAFT world, scene order) as a Frame of the Scene's world; static
+    bodies keep the Scene's own pose (see `_body`)."""
+    return Frame(step=step, poses=tuple(
+        (x + SHIFT[0], y + SHIFT[1], a) if body.dynamic else (*body.position, body.angle)
+        for body, (x, y, a) in zip(scene.bodies, poses, strict=True)
+    ))
