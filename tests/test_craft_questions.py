@@ -214,9 +214,30 @@ def test_perturb_spec_moves_only_dynamic_bodies_with_velocity() -> None:
 
 
 def test_reference_dir_comes_from_the_setting(monkeypatch: pytest.MonkeyPatch, tmp_path) -> None:
-    from sim.craft.questions import ReferenceMissingError
+    from sim.craft.questions import CraftReferenceMissingError
 
     monkeypatch.setenv("VAORA_CRAFT_REFERENCE", str(tmp_path))
     assert reference_dir() == tmp_path
-    with pytest.raises(ReferenceMissingError, match="VAORA_CRAFT_REFERENCE"):
+    with pytest.raises(CraftReferenceMissingError, match="VAORA_CRAFT_REFERENCE"):
         read_jsonl("questions.jsonl")
+
+
+def test_tasks_of_the_dev_set(questions: list[dict]) -> None:
+    from sim.craft.questions import CraftTasks, UnknownQuestionError, prompt_text
+
+    tasks = CraftTasks(reference_dir())
+    ids = tasks.task_ids()
+    assert len(ids) == len(questions)
+    by_category = Counter(q["category"] for q in questions)
+    for category in CATEGORIES:
+        assert len(tasks.task_ids(category)) == by_category[category]
+    q = questions[5]
+    tid = f"{q['video_index']}:{q['question_index']}"
+    item = tasks.question(tid)
+    assert (item.question, item.answer, item.category) == (q["question"], q["answer_str"], q["category"])
+    assert tasks.prompt(tid) == prompt_text(q["question"])
+    assert tasks.scene_line(tid)["video_index"] == q["video_index"]
+    with pytest.raises(UnknownQuestionError, match="video_index"):
+        tasks.question("nope")
+    with pytest.raises(ValueError, match="known"):
+        tasks.task_ids("nope")

@@ -62,13 +62,13 @@ def _generate(args: argparse.Namespace) -> int:
                    "scene_spec": r["original"]["scene_states"][0]["scene"]} for v, r in sorted(records.items())]
         new = run_videos(config, scenes, lambda spec, v, sid: records[v], log=log)
     else:
-        from sim.craft.generate import generate_scene_spec
+        from sim.craft.generate import scene_line
         from sim.craft.simulate import simulate_record
 
         def simulate(spec: Any, v: int, sid: int) -> Any:
             return simulate_record(spec, video_index=v, simulation_id=sid)
 
-        new = run_videos(config, scene_lines(config, generate_scene_spec), simulate, log=log)
+        new = run_videos(config, scene_lines(config, scene_line), simulate, log=log)
     stats = finish(config)
     print(json.dumps({"new_videos": new, **{k: stats[k] for k in ("videos", "videos_used")},
                       "set": {c: v["questions"] for c, v in stats["set"].items()}}))

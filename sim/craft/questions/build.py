@@ -23,9 +23,9 @@ from sim.craft.questions.record import Record
 from sim.craft.questions.reference import QuestionFiles, question_files
 
 SCENE_TYPES = tuple(range(1, 21))  # CRAFT's simulationID 1..20 (Tests/SVQA/Scenes/SceneNSimulation.h)
-_SCENE_STREAM, _NOISE_STREAM = 10, 11
+_NOISE_STREAM = 11  # np.random.default_rng([seed, _NOISE_STREAM, video_index, k]) for noisy re-run k
 Simulate = Callable[[Mapping[str, Any], int, int], Mapping[str, Any]]  # (spec, video_index, sid) -> record
-MakeScene = Callable[[int, np.random.Generator], Mapping[str, Any]]  # (sid, rng) -> scene spec
+MakeScene = Callable[[int, int, int], Mapping[str, Any]]  # (video_index, sid, seed) -> scenes.jsonl line
 
 
 @dataclass(frozen=True, slots=True)
@@ -54,11 +54,9 @@ def _done(path: Path) -> dict[int, dict]:
 
 
 def scene_lines(config: BuildConfig, make_scene: MakeScene) -> Iterator[dict]:
-    """Video v's scene line: scene type 1 + v mod 20 (CRAFT generates equally many of each), seeded by v."""
+    """Video v's scene line: scene type 1 + v mod 20 (CRAFT makes equally many of each), seeded by (seed, v)."""
     for v in range(config.videos):
-        sid = SCENE_TYPES[v % len(SCENE_TYPES)]
-        rng = np.random.default_rng([config.seed, _SCENE_STREAM, v])
-        yield {"video_index": v, "simulation_id": sid, "scene_spec": dict(make_scene(sid, rng))}
+        yield dict(make_scene(v, SCENE_TYPES[v % len(SCENE_TYPES)], config.seed))
 
 
 def run_videos(

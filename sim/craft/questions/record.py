@@ -13,6 +13,10 @@ from dataclasses import dataclass
 from typing import Any
 
 
+# CRAFT shapes whose Scene kind has another name (sim/craft/scene.py KINDS; walls are WALL).
+_NAME_SHAPE = {"static_ball": "circle", "table": "platform", "wall_l": "wall", "wall_r": "wall"}
+
+
 class RecordError(ValueError):
     """A simulation record lacks something a question needs (named in the message)."""
 
@@ -85,6 +89,10 @@ class Record:
             return self.variations[uid]
         except KeyError:
             raise RecordError(f"record {self.video_index} has no variation without object {uid}") from None
+
+    def names(self) -> dict[int, str]:
+        """Each object's name as the Scene gives it (`sim.craft.scene`): `RED CUBE`, `BLACK PLATFORM`."""
+        return {u: f"{o.color} {_NAME_SHAPE.get(o.shape, o.shape)}".upper() for u, o in self.start.items()}
 
     def dynamic(self) -> tuple[SceneObject, ...]:
         """The dynamic objects of the start scene, in list order."""
