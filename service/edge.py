@@ -26,6 +26,8 @@ from service.schemas import (
     SimulateItemIn,
 )
 from service.strict import batch_items, field_path, validate
+from service.vaora.presets import REWARD_PRESETS
+from service.work.craft import CRAFT_ENV, craft_reward_job
 from service.work.jobs import (
     EXPERT_ENVS,
     HYBRID,
@@ -176,6 +178,12 @@ def reward_job(item: RewardItemIn, limits: Limits, prefix: tuple[Any, ...] = ())
         where = field_path(prefix, "completion")
         return item_error("completion_too_long", where, f"{where}: {len(item.completion)} characters, "
                           f"limit {limits.max_completion_chars} (VAORA_MAX_COMPLETION_CHARS)")
+    if (item.env if item.outcome is None else item.outcome.env) == CRAFT_ENV:
+        return craft_reward_job(item, prefix)  # no action, no expert: a question's answer (docs/craft.md)
+    if item.reward is not None and item.reward not in REWARD_PRESETS:
+        where = field_path(prefix, "reward")
+        return item_error("bad_reward", where, f"{where}: {item.reward!r} is a craft preset; "
+                          f"env {item.env[:64]!r} takes {', '.join(REWARD_PRESETS)}")
     config = DEFAULT_CONFIG
     if item.config is not None:
         overrides = item.config.model_dump(exclude_none=True)

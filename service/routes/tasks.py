@@ -107,6 +107,8 @@ async def get_task(env: str, task_id: str, runtime: RuntimeDep) -> TaskOut:
         "object2": names.get(scene.goal.body2),
     }
     image, prompt = _links(env, task_id)
+    # An environment whose tasks are questions (CRAFT) serves each one's text, category and answer.
+    task_info = getattr(environment, "task_info", None)
     return TaskOut(
         env=env,
         task_id=task_id,
@@ -116,6 +118,7 @@ async def get_task(env: str, task_id: str, runtime: RuntimeDep) -> TaskOut:
         action_spaces=list(environment.action_spaces),
         image=image,
         prompt=prompt,
+        question=None if task_info is None else _call(task_info, task_id),
     )
 
 

@@ -10,6 +10,7 @@ from typing import Annotated, Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
+from service.vaora.craft import CRAFT_PRESETS
 from service.vaora.presets import REWARD_PRESETS
 from sim.outcome import Action, Event, Outcome, Placement, SceneObject, SimulationStatus
 
@@ -40,7 +41,8 @@ ExpertSplit = Literal[
     "full", "cross1", "cross2", "cross3",
     "cross1-train", "cross1-test", "cross2-train", "cross2-test", "cross3-train", "cross3-test",
 ]
-Reward = Literal[REWARD_PRESETS]  # type: ignore[valid-type]  # service.vaora.presets
+# service.vaora.presets; env craft takes service.vaora.craft's presets (the edge checks which env takes which)
+Reward = Literal[REWARD_PRESETS + tuple(CRAFT_PRESETS)]  # type: ignore[valid-type]
 ActionValues = Annotated[list[Finite], Field(min_length=1, max_length=MAX_ACTION_VALUES)]
 
 SIMULATE_EXAMPLE = {

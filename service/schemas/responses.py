@@ -157,6 +157,7 @@ class TaskOut(BaseModel):
     action_spaces: list[str]
     image: str
     prompt: str
+    question: dict[str, Any] | None = None  # CRAFT: question, category, template_id, answer, prompt_text
 
 
 class PromptOut(BaseModel):

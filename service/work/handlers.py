@@ -15,6 +15,7 @@ from typing import Any
 import numpy as np
 
 from service.errors import ItemError, from_sim_error, item_error
+from service.work.craft import run_craft_reward
 from service.work.gate import ExpertUnavailableError, Gate
 from service.work.jobs import (
     HYBRID,
@@ -245,4 +246,5 @@ def _feedback(job: Any) -> Done | ItemError:
     return run_feedback(job)
 
 
-_HANDLERS = {"simulate": _simulate, "render": _render, "reward": _reward, "dqn": _dqn, "feedback": _feedback}
+_HANDLERS = {"simulate": _simulate, "render": _render, "reward": _reward, "dqn": _dqn, "feedback": _feedback,
+             "craft_reward": run_craft_reward}

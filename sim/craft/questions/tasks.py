@@ -96,6 +96,13 @@ class CraftTasks:
         except KeyError:
             raise UnknownQuestionError(f"task_id: {task!r}: its video {q.video_index} has no scene spec") from None
 
+    def info(self, task: str) -> dict[str, Any]:
+        """What `/tasks/craft/{id}` serves about a question: text, category, template, true answer, prompt."""
+        q = self.question(task)
+        return {"question": q.question, "category": q.category, "template_id": q.template_id,
+                "answer": q.answer, "answer_type": q.answer_type, "video_index": q.video_index,
+                "simulation_id": q.simulation_id, "prompt_text": prompt_text(q.question)}
+
     def prompt(self, task: str) -> str:
         """The appendix CRAFT prompt with this question."""
         return prompt_text(self.question(task).question)
