@@ -182,7 +182,7 @@ def reward_job(item: RewardItemIn, limits: Limits, prefix: tuple[Any, ...] = ())
         return craft_reward_job(item, prefix)  # no action, no expert: a question's answer (docs/craft.md)
     if item.reward is not None and item.reward not in REWARD_PRESETS:
         where = field_path(prefix, "reward")
-        return item_error("bad_reward", where, f"{where}: {item.reward!r} is a craft preset; "
+        return item_error("invalid", where, f"{where}: {item.reward!r} is a craft preset; "
                           f"env {item.env[:64]!r} takes {', '.join(REWARD_PRESETS)}")
     config = DEFAULT_CONFIG
     if item.config is not None:

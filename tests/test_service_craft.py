@@ -85,3 +85,8 @@ def test_simulate_replays_the_video(http: httpx.Client, tasks: CraftTasks) -> No
     r = http.post("/simulate", json={"env": "craft", "task_id": tid, "action": []})
     assert r.status_code == 200, r.text
     assert r.json()["objects"]
+    assert http.post("/simulate", json={"env": "craft", "task_id": tid}).status_code == 200  # no action at all
+    refused = http.post("/simulate", json={"env": "craft", "task_id": tid, "action": [1, 2, 3]})
+    assert refused.status_code == 422 and "action" in refused.text
+    phyre = http.post("/simulate", json={"env": "phyre", "task_id": "00000:000", "action": []})
+    assert phyre.status_code == 422 and "3 numbers" in phyre.text

@@ -44,6 +44,8 @@ ExpertSplit = Literal[
 # service.vaora.presets; env craft takes service.vaora.craft's presets (the edge checks which env takes which)
 Reward = Literal[REWARD_PRESETS + tuple(CRAFT_PRESETS)]  # type: ignore[valid-type]
 ActionValues = Annotated[list[Finite], Field(min_length=1, max_length=MAX_ACTION_VALUES)]
+# /simulate: an env without actions (CRAFT replays its video) takes `[]`; the others refuse it (422).
+SimulateActionValues = Annotated[list[Finite], Field(max_length=MAX_ACTION_VALUES)]
 
 SIMULATE_EXAMPLE = {
     "env": "phyre",
@@ -75,7 +77,7 @@ class SimulateItemIn(_In):
 
     env: Name = "phyre"
     task_id: TaskId
-    action: ActionValues
+    action: SimulateActionValues = []
     action_space: Name | None = None
     tool: Name | None = None
     render: Literal["gif"] | None = None

@@ -38,7 +38,7 @@ def craft_reward_job(item: Any, prefix: tuple[Any, ...] = ()) -> CraftRewardJob 
     preset = item.reward or DEFAULT_CRAFT_PRESET
     if preset not in CRAFT_PRESETS:
         at = field_path(prefix, "reward")
-        return item_error("bad_reward", at, f"{at}: env craft takes {', '.join(CRAFT_PRESETS)}, not {preset!r}")
+        return item_error("invalid", at, f"{at}: env craft takes {', '.join(CRAFT_PRESETS)}, not {preset!r}")
     if item.outcome is not None or item.task_id is None:
         at = field_path(prefix, "task_id")
         return item_error("invalid", at, f"{at}: a craft item names its question (task_id); no outcome")
