@@ -90,3 +90,25 @@ def test_simulate_replays_the_video(http: httpx.Client, tasks: CraftTasks) -> No
     assert refused.status_code == 422 and "action" in refused.text
     phyre = http.post("/simulate", json={"env": "phyre", "task_id": "00000:000", "action": []})
     assert phyre.status_code == 422 and "3 numbers" in phyre.text
+
+
+def test_client_dataset_export_of_a_category(server, tasks: CraftTasks) -> None:
+    """`vaora-client dataset --env craft --split enable`: verl rows carry the question's prompt and image."""
+    import asyncio
+
+    from vaora_client import AsyncClient
+    from vaora_client.datasets import fetch_rows, trl_rows, verl_rows
+
+    async def rows() -> list:
+        async with AsyncClient(server.url) as client:
+            return await fetch_rows(client, "craft", "enable", limit=2)
+
+    got = asyncio.run(rows())
+    assert [r.task_id for r in got] == list(tasks.task_ids("enable")[:2])
+    verl = verl_rows(got)
+    for row, r in zip(verl, got, strict=True):
+        text = row["prompt"][0]["content"]
+        assert text.startswith("<image>\n") and f"Question: {tasks.question(r.task_id).question}\n" in text
+        assert row["images"][0]["bytes"][:8] == b"\x89PNG\r\n\x1a\n"
+        assert row["extra_info"]["split"] == "enable"
+    assert trl_rows(got)["env"] == ["craft", "craft"]
