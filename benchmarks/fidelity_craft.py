@@ -139,15 +139,19 @@ def _answers(folder: Path, scenes: list[dict], ours: dict[int, dict], stored: di
         return None
     videos = set(ours)
     questions = [q for q in read_jsonl(reference_file("questions.jsonl", folder)) if q["video_index"] in videos]
+    kept = {(q["video_index"], q["question_index"]) for q in questions if q.get("kept_after_postprocess")}
     out = {}
     for name, records in (("ours", list(ours.values())), ("crafts", [stored[v] for v in ours])):
-        table = agreement(answer_all(records, questions))
-        out[name] = table
-    print(f"{'category':>15} {'questions':>9} {'ours':>8} {'CRAFT records':>13}")
+        results = answer_all(records, questions)
+        out[name] = agreement(results)
+        if name == "ours":  # the pool CRAFT's dataset is drawn from (after its post-process)
+            out["ours_kept"] = agreement([r for r in results if (r.video_index, r.question_index) in kept])
+    print(f"{'category':>15} {'questions':>9} {'ours':>8} {'CRAFT records':>13} {'kept':>6} {'ours':>8}")
     order = ("descriptive", "counterfactual", "enable", "cause", "prevent", "overall")
     for category in sorted(out["ours"], key=lambda c: order.index(c) if c in order else len(order)):
-        a, b = out["ours"][category], out["crafts"][category]
-        print(f"{category:>15} {int(a['questions']):>9} {a['rate']:>8.2%} {b['rate']:>13.2%}")
+        a, b, k = out["ours"][category], out["crafts"][category], out["ours_kept"].get(category)
+        kept_cols = f"{int(k['questions']):>6} {k['rate']:>8.2%}" if k else ""
+        print(f"{category:>15} {int(a['questions']):>9} {a['rate']:>8.2%} {b['rate']:>13.2%} {kept_cols}")
     return out
 
 
