@@ -11,7 +11,8 @@
 //    tells a Collision from a StartTouching, the basket sensor's ContainerEndUp, termination at
 //    stepCount before that step's touching check) and Testbed/Framework/SVQA/CausalGraph.cpp (events
 //    kept in a std::priority_queue ordered by step: the order the nodes are written in).
-// Box2D must be built with b2_maxPolygonVertices = 128 (CRAFT's setting) for the 128-gons.
+// Box2D must be built with b2_maxPolygonVertices = 128 (CRAFT's setting) for the 128-gons
+// (native/craft.cmake).
 #include <cmath>
 #include <cstdint>
 #include <queue>
@@ -383,8 +384,8 @@ NB_MODULE(_core, m) {
   m.attr("OUT_COLUMNS") = kOutColumns;
   m.attr("MAX_POLYGON_VERTICES") = static_cast<int>(b2_maxPolygonVertices);
   m.attr("BOX2D_VERSION") = nb::make_tuple(b2_version.major, b2_version.minor, b2_version.revision);
+  // The GIL stays held: pybox2d's Box2D reports a failed b2Assert through the Python C API.
   m.def("simulate", &simulate, nb::arg("objects"), nb::arg("step_count"), nb::arg("frame_every") = 0,
-        nb::call_guard<nb::gil_scoped_release>(),
         "Replay: events (emission index, type, step, object a, object b) in CRAFT's node order, start and end\n"
         "states (12 columns an object), frames (step, then x, y, angle an object; empty unless frame_every > 0)");
   m.def("mass_data", &massData, nb::arg("shape"), nb::arg("size"), nb::arg("density") = 50.0f);
