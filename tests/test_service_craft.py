@@ -112,3 +112,26 @@ def test_client_dataset_export_of_a_category(server, tasks: CraftTasks) -> None:
         assert row["images"][0]["bytes"][:8] == b"\x89PNG\r\n\x1a\n"
         assert row["extra_info"]["split"] == "enable"
     assert trl_rows(got)["env"] == ["craft", "craft"]
+
+
+def test_score_then_accuracy_through_the_client(server, tasks: CraftTasks, tmp_path, capsys) -> None:
+    """completions -> `vaora-client score` -> `vaora-client accuracy`: the table counts right answers."""
+    import json
+
+    from vaora_client.cli import main as client
+
+    lines = []
+    for category in ("descriptive", "enable"):
+        for k, tid in enumerate(tasks.task_ids(category)[:3]):
+            truth = tasks.question(tid).answer
+            text = truth if k < 2 else WRONG.get(truth, "9")  # 2 of 3 right per category
+            lines.append({"env": "craft", "task_id": tid, "completion": _reply(text), "reward": "answer",
+                          "category": category})
+    src, scored = tmp_path / "c.jsonl", tmp_path / "s.jsonl"
+    src.write_text("".join(json.dumps(x) + "\n" for x in lines))
+    assert client(["score", "--url", server.url, "--input", str(src), "--output", str(scored), "--no-progress"]) == 0
+    capsys.readouterr()
+    assert client(["accuracy", "--input", str(scored), "--json"]) == 0
+    rows = {r["name"]: r for r in json.loads(capsys.readouterr().out)}
+    assert rows["descriptive"]["correct"] == 2 and rows["enable"]["correct"] == 2
+    assert rows["overall"]["accuracy"] == pytest.approx(100 * 2 / 3)
