@@ -13,7 +13,7 @@ from pathlib import Path
 from typing import Any
 
 from sim import render
-from sim.errors import SimError
+from sim.errors import BadActionError, UnknownSplitError, UnknownTaskError
 from sim.events import scene_objects
 from sim.outcome import Outcome
 from sim.replay import Replay
@@ -26,10 +26,8 @@ ACTION_SPACES = ("none",)
 GIF_FRAME_EVERY = 6  # 0.1 s of simulation a GIF frame
 
 
-class UnknownCraftTaskError(SimError):
+class UnknownCraftTaskError(UnknownTaskError):
     """No such CRAFT task."""
-
-    field = "task_id"
 
 
 class CraftEnvironment:
@@ -58,7 +56,7 @@ class CraftEnvironment:
         try:
             return self.tasks.task_ids(split)
         except ValueError as exc:
-            raise UnknownCraftTaskError(str(exc), field="split") from None
+            raise UnknownSplitError(str(exc)) from None
 
     def splits(self) -> tuple[str, ...]:
         """The categories: descriptive, counterfactual, enable, cause, prevent."""
@@ -71,13 +69,23 @@ class CraftEnvironment:
         except (KeyError, TypeError) as exc:
             raise UnknownCraftTaskError(str(exc.args[0]) if exc.args else f"unknown task {task_id!r}") from None
 
+    def task_info(self, task_id: str) -> dict[str, Any]:
+        """What a question task serves besides its scene: the question, its category and template,
+        CRAFT's answer and the prompt."""
+        try:
+            q = self.tasks.question(task_id)
+        except KeyError as exc:
+            raise UnknownCraftTaskError(str(exc.args[0]) if exc.args else f"unknown task {task_id!r}") from None
+        return {"question": q.question, "category": q.category, "template_id": q.template_id,
+                "answer": q.answer, "answer_type": q.answer_type, "prompt_text": self.tasks.prompt(task_id)}
+
     def scene(self, task_id: str) -> Scene:
         """The initial scene of the task's video."""
         return scene_from_state(self.scene_line(task_id)["scene_spec"], task_id=str(task_id))
 
     def _check_action(self, action: Sequence[float] | None) -> None:
         if action:
-            raise SimError("CRAFT tasks take no action: send an empty action", field="action")
+            raise BadActionError("CRAFT tasks take no action: send an empty action")
 
     def replay(self, task_id: str, action: Sequence[float] | None = None, action_space: str | None = None,
                tool: str | None = None) -> Replay:
