@@ -28,6 +28,7 @@ def _answer(args: argparse.Namespace) -> int:
         records = _jsonl(args.records)
     else:
         from sim.craft.simulate import simulate_scene_line
+        from sim.errors import SimError
 
         wanted = {int(q.get("video_index", -1)) for q in questions}
         records = []
@@ -35,7 +36,7 @@ def _answer(args: argparse.Namespace) -> int:
             if int(line.get("video_index", -1)) in wanted:
                 try:
                     records.append(simulate_scene_line(line))
-                except Exception as exc:  # noqa: BLE001 - one bad scene fails only its questions
+                except (SimError, KeyError, TypeError, ValueError) as exc:  # one bad scene fails its questions
                     print(f"vaora craft answer: video {line.get('video_index')}: {exc}", file=sys.stderr)
     results = answer_all(records, questions)
     args.output.parent.mkdir(parents=True, exist_ok=True)
