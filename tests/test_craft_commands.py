@@ -33,17 +33,36 @@ def _read(path: Path) -> list[dict]:
         return [json.loads(line) for line in f]
 
 
-def test_answer_on_records_and_on_our_rollouts(tmp_path: Path, dev) -> None:
-    sims, scenes, questions = dev
-    q = _write(tmp_path / "q.jsonl", questions)
-    for flag, data in (("--records", sims), ("--scenes", scenes)):
-        out = tmp_path / f"out{flag}.jsonl"
-        assert main(["craft", "answer", flag, str(_write(tmp_path / "in.jsonl", data)),
-                     "--questions", str(q), "--output", str(out)]) == 0
-        lines = _read(out)
-        assert len(lines) == len(questions)
-        assert [ln["question"] for ln in lines] == [x["question"] for x in questions]
-        assert all(ln["agree"] and ln["answer"] == x["answer_str"] for ln, x in zip(lines, questions, strict=True))
+def _answer(tmp_path: Path, flag: str, data: list[dict], questions: list[dict]) -> list[dict]:
+    out = tmp_path / f"out{flag}.jsonl"
+    assert main(["craft", "answer", flag, str(_write(tmp_path / "in.jsonl", data)),
+                 "--questions", str(_write(tmp_path / "q.jsonl", questions)), "--output", str(out)]) == 0
+    lines = _read(out)
+    assert len(lines) == len(questions)
+    assert [ln["question"] for ln in lines] == [x["question"] for x in questions]
+    return lines
+
+
+def test_answer_on_crafts_records(tmp_path: Path, dev) -> None:
+    sims, _, questions = dev
+    lines = _answer(tmp_path, "--records", sims, questions)
+    assert all(ln["agree"] and ln["answer"] == x["answer_str"] for ln, x in zip(lines, questions, strict=True))
+
+
+def test_answer_on_our_rollouts(tmp_path: Path, dev) -> None:
+    """`--scenes` answers on our own rollouts: the engine's answers on those records, computed here."""
+    from sim.craft.simulate import simulate_scene_line
+
+    _, scenes, questions = dev
+    lines = _answer(tmp_path, "--scenes", scenes, questions)
+    ours = {s["video_index"]: Record.from_dict(simulate_scene_line(s)) for s in scenes}
+    for ln, q in zip(lines, questions, strict=True):
+        value = execute(q["program"], ours[q["video_index"]])
+        assert ln["answer"] == str(value) if ln["error"] is None else ln["answer"] in (None, "INVALID")
+        assert ln["agree"] == (ln["answer"] == q["answer_str"] and ln["error"] is None)
+    # Box2D 2.3.0 (PyPI) is not CRAFT's 33af62e: rollouts part by chaos, ~3.5% of answers flip on the
+    # dev set (docs/craft.md "Fidelity"); three videos must still agree far above chance.
+    assert sum(ln["agree"] for ln in lines) >= 0.8 * len(lines)
 
 
 def test_answer_needs_one_source(tmp_path: Path, capsys) -> None:
