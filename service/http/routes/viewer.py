@@ -50,7 +50,8 @@ async def config() -> dict[str, object]:
     from sim.vtools.levels import TOOL_NAMES
 
     return {
-        "envs": list(sim.names()),
+        # The page opens on the first env: the service's default one (PHYRE), not the alphabet's first.
+        "envs": sorted(sim.names(), key=lambda name: name != RewardItemIn.model_fields["env"].default),
         "gif": {
             "frame_ms": render.GIF_FRAME_MS,
             "frame_every": {"phyre": render.GIF_FRAME_EVERY, "vtools": VTOOLS_FRAME_EVERY},
