@@ -20,6 +20,10 @@ pytest_plugins = ["browser"]  # the headless Chromium fixture for page tests
 ROOT = Path(__file__).resolve().parents[1]
 START_TIMEOUT_S = 120  # spawning and preloading the workers (tasks, expert) on a busy 2-core machine
 WEIGHTS = ROOT / "expert" / "weights"
+# The interpreter of `vaora serve`: this one, or the main venv's when the client's tests run on another
+# Python (`make test-client-py310`: the client on 3.10, the server on 3.11; the protocol clients'
+# venvs of `make test-protocols`, which have no service installed).
+SERVER_PYTHON = os.environ.get("VAORA_TEST_SERVER_PYTHON") or sys.executable
 
 
 def shipped_split() -> str:
@@ -90,7 +94,7 @@ def start_server(log_dir: Path, **settings: str) -> Server:
     log = log_dir / f"serve-{port}.log"
     env = {**os.environ, **TEST_SETTINGS, **settings, "VAORA_HOST": "127.0.0.1", "VAORA_PORT": str(port)}
     process = subprocess.Popen(
-        [sys.executable, "-m", "service", "serve"],
+        [SERVER_PYTHON, "-m", "service", "serve"],
         cwd=ROOT,
         env=env,
         stdout=subprocess.DEVNULL,
@@ -118,3 +122,21 @@ def http(server: Server) -> Iterator[httpx.Client]:
     """An httpx client on the shared server."""
     with httpx.Client(base_url=server.url, timeout=60) as client:
         yield client
+
+
+@pytest.hookimpl(wrapper=True, tryfirst=True)
+def pytest_collection_modifyitems(items: list[pytest.Item]):
+    """Keep each document's snippets in file order under the random test order (pytest-randomly).
+
+    A document's snippets are one story (a later block uses what an earlier one made, and sybil's
+    `skip: next` markers are read in sequence), so tests/test_docs.py's items go back into the places
+    the shuffle gave that module, in their collected order; everything else stays shuffled. This
+    wrapper is registered after pytest-randomly's, so it wraps it and runs after the shuffle.
+    """
+    collected = {id(item): k for k, item in enumerate(items)}
+    result = yield
+    places = [k for k, item in enumerate(items) if item.path.name == "test_docs.py"]
+    in_order = sorted((items[k] for k in places), key=lambda item: collected[id(item)])
+    for k, item in zip(places, in_order, strict=True):
+        items[k] = item
+    return result

@@ -18,10 +18,11 @@ from service import logging as service_logging
 from service.errors import ItemError, ServiceError, from_validation_errors
 from service.http.decoder import Decoder
 from service.http.deps import Runtime, strict_query
-from service.http.edge.types import Limits
+from service.http.limits import Limits
 from service.http.metrics import Metrics
 from service.http.middleware import DOCS_ASSETS, EdgeMiddleware, error_response
 from service.http.openapi import HAND_READ_MODELS, component_schemas
+from service.http.protocols import mount as mount_protocols
 from service.http.routes import ROUTERS
 from service.http.routes.common import FastJSONResponse
 from service.pool.pool import WorkerPool
@@ -60,11 +61,13 @@ def _install_error_handlers(app: FastAPI) -> None:
 
 
 
-def _load_envs(names: tuple[str, ...]) -> dict[str, Any]:
+def _load_envs(settings: Settings) -> dict[str, Any]:
     import sim
 
+    for name, options in settings.env_options():
+        sim.configure(name, **dict(options))
     envs = {}
-    for name in names:
+    for name in settings.env_names():
         env = sim.get(name)
         env.task_ids()
         envs[name] = env
@@ -95,7 +98,7 @@ def worker_spec(settings: Settings, expert: bool = True) -> WorkerSpec:
     """What each worker preloads, from the settings; `expert=False` skips the expert."""
     return WorkerSpec(
         envs=settings.env_names(), expert_split=settings.expert_split if expert else "",
-        cache_size=settings.outcome_cache_size,
+        cache_size=settings.outcome_cache_size, env_options=settings.env_options(),
     )
 
 
@@ -117,11 +120,12 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         pool.start()
         decoder.start()
         try:
-            runtime.envs = await asyncio.to_thread(_load_envs, settings.env_names())
+            runtime.envs = await asyncio.to_thread(_load_envs, settings)
         except Exception as exc:  # /readyz reports it; the server still answers
             runtime.load_error = f"loading envs failed: {type(exc).__name__}: {exc}"
             log.error(runtime.load_error)
-        yield
+        async with protocols():
+            yield
         log.info("shutting down: finishing accepted work")
         await asyncio.to_thread(pool.close, settings.graceful_timeout_s)
         decoder.close()
@@ -134,6 +138,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     )
     for router in ROUTERS:
         app.include_router(router)
+    protocols = mount_protocols(app, settings)  # OpenEnv at the root, MCP at /mcp
     _install_error_handlers(app)
     app.add_middleware(EdgeMiddleware, settings=settings, metrics=metrics)
 
