@@ -138,7 +138,10 @@ def _parser() -> argparse.ArgumentParser:
 
 
 def _accuracy(args: argparse.Namespace) -> int:
-    lines = _read_jsonl(args.input)
+    # Every JSON object line counts here (score output, or lines with `correct`); `accuracy_table` skips
+    # the ones without a category or a correctness and the count of them is reported below.
+    lines = [json.loads(line) for line in args.input.read_text(encoding="utf-8").splitlines() if line.strip()]
+    lines = [line for line in lines if isinstance(line, dict)]
     categories = None
     if any(not line.get("category") for line in lines):
         with Client(url_from_env(args.url)) as client:
