@@ -108,7 +108,7 @@ def test_client_dataset_export_of_a_category(server, tasks: CraftTasks) -> None:
     verl = verl_rows(got)
     for row, r in zip(verl, got, strict=True):
         text = row["prompt"][0]["content"]
-        assert text.startswith("<image>\n") and f"Question: {tasks.question(r.task_id).question}\n" in text
+        assert text.count("<image>") == 1 and f"Question: {tasks.question(r.task_id).question}\n" in text
         assert row["images"][0]["bytes"][:8] == b"\x89PNG\r\n\x1a\n"
         assert row["extra_info"]["split"] == "enable"
     assert trl_rows(got)["env"] == ["craft", "craft"]
