@@ -12,6 +12,7 @@ COMMAND_MODULES = (
     "service.commands.serve",
     "service.commands.reward",
     "service.commands.expert",
+    "service.commands.craft",
 )
 
 

@@ -11,6 +11,7 @@ from typing import Any
 import numpy as np
 
 from service.errors import ItemError, from_sim_error, item_error
+from service.work.craft import run_craft_reward
 from service.work.feedback import run_feedback
 from service.work.gate import ExpertUnavailableError
 from service.work.jobs import Done, DqnJob, RenderJob, SimulateJob
@@ -78,4 +79,5 @@ def _dqn(job: DqnJob) -> Done | ItemError:
 
 
 
-_HANDLERS = {"simulate": _simulate, "render": _render, "reward": run_reward, "dqn": _dqn, "feedback": run_feedback}
+_HANDLERS = {"simulate": _simulate, "render": _render, "reward": run_reward, "dqn": _dqn, "feedback": run_feedback,
+             "craft_reward": run_craft_reward}

@@ -11,6 +11,8 @@ from service.http.strict import field_path
 from service.registry import experts
 from service.registry.experts import FALLBACK, OUTCOME
 from service.registry.splits import checkpoint_of
+from service.vaora.presets import REWARD_PRESETS
+from service.work.craft import CRAFT_ENV, CraftRewardJob
 from service.work.jobs import ExpertChoice, RewardJob
 
 
@@ -19,7 +21,9 @@ def read_reward(body: Any, limits: Limits) -> Decoded | ItemError:
     return read_jobs(body, limits, RewardItemIn, reward_job)
 
 
-def reward_job(item: RewardItemIn, limits: Limits, prefix: tuple[Any, ...] = ()) -> RewardJob | ItemError:
+def reward_job(
+    item: RewardItemIn, limits: Limits, prefix: tuple[Any, ...] = ()
+) -> RewardJob | CraftRewardJob | ItemError:
     """Every decision about a reward item: limits, config, preset, outcome, expert and split."""
     from service.vaora import DEFAULT_CONFIG, RewardConfig
 
@@ -27,6 +31,12 @@ def reward_job(item: RewardItemIn, limits: Limits, prefix: tuple[Any, ...] = ())
         where = field_path(prefix, "completion")
         return item_error("completion_too_long", where, f"{where}: {len(item.completion)} characters, "
                           f"limit {limits.max_completion_chars} (VAORA_MAX_COMPLETION_CHARS)")
+    if (item.env if item.outcome is None else item.outcome.env) == CRAFT_ENV:
+        return craft_reward_job(item, prefix)  # no action, no expert: a question's answer (docs/craft.md)
+    if item.reward is not None and item.reward not in REWARD_PRESETS:
+        where = field_path(prefix, "reward")
+        return item_error("invalid", where, f"{where}: {item.reward!r} is a craft preset; "
+                          f"env {item.env[:64]!r} takes {', '.join(REWARD_PRESETS)}")
     config = DEFAULT_CONFIG
     if item.config is not None:
         overrides = item.config.model_dump(exclude_none=True)
@@ -96,3 +106,17 @@ def rollouts_per_action(name: str, limits: Limits) -> tuple[int, str]:
     """Rollouts an expert runs per scored action, and the setting that says so (0, "" for none)."""
     setting = experts.get(name).rollouts
     return (0, "") if setting is None else (getattr(limits, setting), f"VAORA_{setting.upper()}")
+
+
+def craft_reward_job(item: RewardItemIn, prefix: tuple[Any, ...] = ()) -> CraftRewardJob | ItemError:
+    """The job of a `/reward` item whose env is craft, or its error (a preset, outcome or task missing)."""
+    from service.vaora.craft import CRAFT_PRESETS, DEFAULT_CRAFT_PRESET
+
+    preset = item.reward or DEFAULT_CRAFT_PRESET
+    if preset not in CRAFT_PRESETS:
+        at = field_path(prefix, "reward")
+        return item_error("invalid", at, f"{at}: env craft takes {', '.join(CRAFT_PRESETS)}, not {preset!r}")
+    if item.outcome is not None or item.task_id is None:
+        at = field_path(prefix, "task_id")
+        return item_error("invalid", at, f"{at}: a craft item names its question (task_id); no outcome")
+    return CraftRewardJob(completion=item.completion, preset=preset, task_id=item.task_id)

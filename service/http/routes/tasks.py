@@ -107,6 +107,8 @@ async def get_task(env: str, task_id: str, runtime: RuntimeDep) -> TaskOut:
         "object2": names.get(scene.goal.body2),
     }
     image, prompt = _links(env, task_id)
+    # An environment whose tasks are questions (CRAFT) serves each one's text, category and answer.
+    task_info = getattr(environment, "task_info", None)
     tools = _call(environment.tools, task_id) if hasattr(environment, "tools") else None
     return TaskOut(
         tools=None if tools is None else [{"name": name, "shape": shape} for name, shape in tools.items()],
@@ -119,6 +121,7 @@ async def get_task(env: str, task_id: str, runtime: RuntimeDep) -> TaskOut:
         action_spaces=list(environment.action_spaces),
         image=image,
         prompt=prompt,
+        question=None if task_info is None else _call(task_info, task_id),
     )
 
 

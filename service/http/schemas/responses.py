@@ -162,6 +162,7 @@ class TaskOut(BaseModel):
     prompt: str
     tools: list[dict[str, str]] | None = None  # Virtual Tools: [{name, shape}], the first the default
     default_tool: str | None = None  # the tool a route uses when an item names none
+    question: dict[str, Any] | None = None  # CRAFT: question, category, template_id, answer, prompt_text
 
 
 class PromptOut(BaseModel):
