@@ -8,8 +8,8 @@ STAMP := $(VENV)/.installed
 # from PyPI by pip, pinned by sha256 in native/box2d/fetch_box2d.py; scikit-build-core + nanobind,
 # ~1 min of one core); rebuilt when its sources change.
 NATIVE_STAMP := $(VENV)/.native-installed
-NATIVE_SOURCES := native/pyproject.toml native/CMakeLists.txt \
-	$(wildcard native/box2d/* native/src/*.cpp native/src/phyre_native/*.py)
+NATIVE_SOURCES := native/pyproject.toml native/CMakeLists.txt native/craft.cmake \
+	$(wildcard native/box2d/* native/src/*.cpp native/src/phyre_native/*.py native/src/craft_native/*.py)
 
 # chipmunk-js 6.1.2, the original Virtual Tools game's physics, from npm: package-lock.json pins it by
 # its integrity hash; node_modules/ is git-ignored.
