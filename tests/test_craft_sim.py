@@ -230,3 +230,12 @@ def test_environment_serves_png_and_outcome(tmp_path, dev):
         env.simulate(task, action=[0.5, 0.5])
     with pytest.raises(UnknownCraftTaskError):
         env.scene("no-such-task")
+
+
+def test_a_bad_scene_line_names_its_field():
+    with pytest.raises(CraftSceneError) as err:
+        simulate_scene_line({"video_index": "seven", "scene_spec": _cube_over_basket()})
+    assert err.value.field == "video_index"
+    with pytest.raises(CraftSceneError) as err:
+        simulate_scene_line({"scene_spec": None})
+    assert err.value.field == "scene_spec.objects"

@@ -70,14 +70,11 @@ class CraftEnvironment:
             raise UnknownCraftTaskError(str(exc.args[0]) if exc.args else f"unknown task {task_id!r}") from None
 
     def task_info(self, task_id: str) -> dict[str, Any]:
-        """What a question task serves besides its scene: the question, its category and template,
-        CRAFT's answer and the prompt."""
+        """The question, its category, template, true answer and the served prompt (for /tasks/craft/{id})."""
         try:
-            q = self.tasks.question(task_id)
+            return self.tasks.info(task_id)
         except KeyError as exc:
             raise UnknownCraftTaskError(str(exc.args[0]) if exc.args else f"unknown task {task_id!r}") from None
-        return {"question": q.question, "category": q.category, "template_id": q.template_id,
-                "answer": q.answer, "answer_type": q.answer_type, "prompt_text": self.tasks.prompt(task_id)}
 
     def scene(self, task_id: str) -> Scene:
         """The initial scene of the task's video."""

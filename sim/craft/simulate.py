@@ -267,7 +267,10 @@ def simulate_scene_line(line: Mapping[str, Any], variations: bool = True) -> dic
         raise CraftSceneError("a scenes.jsonl line must be an object", field="scene")
     controller = line.get("replay_controller") or line.get("controller") or {}
     step_count = controller.get("stepCount", STEP_COUNT) if isinstance(controller, Mapping) else STEP_COUNT
-    return simulate_record(
-        line.get("scene_spec"), video_index=int(line.get("video_index", 0)),
-        simulation_id=int(line.get("simulation_id", 0)), step_count=step_count, variations=variations,
-    )
+    ids = {}
+    for key in ("video_index", "simulation_id"):
+        value = line.get(key, 0)
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise CraftSceneError(f"{key} must be an integer", field=key)
+        ids[key] = value
+    return simulate_record(line.get("scene_spec"), **ids, step_count=step_count, variations=variations)
