@@ -94,8 +94,8 @@ _FACTORIES: dict[str, Callable[[], Environment]] = {"phyre": _phyre, "vtools": _
 
 
 def names() -> tuple[str, ...]:
-    """The registered environment names."""
-    return tuple(sorted(_FACTORIES))
+    """The registered environment names, in registration order (the first is the viewer's default)."""
+    return tuple(_FACTORIES)
 
 
 @cache
