@@ -8,7 +8,7 @@ from pathlib import Path
 
 import pytest
 
-from service.cli import main
+from service.commands.main import main
 from sim.craft.questions import Record, execute, read_jsonl, reference_dir
 from sim.craft.questions.baselines import baseline_table
 

@@ -85,3 +85,53 @@ def test_simulate_replays_the_video(http: httpx.Client, tasks: CraftTasks) -> No
     r = http.post("/simulate", json={"env": "craft", "task_id": tid, "action": []})
     assert r.status_code == 200, r.text
     assert r.json()["objects"]
+    assert http.post("/simulate", json={"env": "craft", "task_id": tid}).status_code == 200  # no action at all
+    refused = http.post("/simulate", json={"env": "craft", "task_id": tid, "action": [1, 2, 3]})
+    assert refused.status_code == 422 and "action" in refused.text
+    phyre = http.post("/simulate", json={"env": "phyre", "task_id": "00000:000", "action": []})
+    assert phyre.status_code == 422 and "3 numbers" in phyre.text
+
+
+def test_client_dataset_export_of_a_category(server, tasks: CraftTasks) -> None:
+    """`vaora-client dataset --env craft --split enable`: verl rows carry the question's prompt and image."""
+    import asyncio
+
+    from vaora_client import AsyncClient
+    from vaora_client.datasets import fetch_rows, trl_rows, verl_rows
+
+    async def rows() -> list:
+        async with AsyncClient(server.url) as client:
+            return await fetch_rows(client, "craft", "enable", limit=2)
+
+    got = asyncio.run(rows())
+    assert [r.task_id for r in got] == list(tasks.task_ids("enable")[:2])
+    verl = verl_rows(got)
+    for row, r in zip(verl, got, strict=True):
+        text = row["prompt"][0]["content"]
+        assert text.startswith("<image>\n") and f"Question: {tasks.question(r.task_id).question}\n" in text
+        assert row["images"][0]["bytes"][:8] == b"\x89PNG\r\n\x1a\n"
+        assert row["extra_info"]["split"] == "enable"
+    assert trl_rows(got)["env"] == ["craft", "craft"]
+
+
+def test_score_then_accuracy_through_the_client(server, tasks: CraftTasks, tmp_path, capsys) -> None:
+    """completions -> `vaora-client score` -> `vaora-client accuracy`: the table counts right answers."""
+    import json
+
+    from vaora_client.cli import main as client
+
+    lines = []
+    for category in ("descriptive", "enable"):
+        for k, tid in enumerate(tasks.task_ids(category)[:3]):
+            truth = tasks.question(tid).answer
+            text = truth if k < 2 else WRONG.get(truth, "9")  # 2 of 3 right per category
+            lines.append({"env": "craft", "task_id": tid, "completion": _reply(text), "reward": "answer",
+                          "category": category})
+    src, scored = tmp_path / "c.jsonl", tmp_path / "s.jsonl"
+    src.write_text("".join(json.dumps(x) + "\n" for x in lines))
+    assert client(["score", "--url", server.url, "--input", str(src), "--output", str(scored), "--no-progress"]) == 0
+    capsys.readouterr()
+    assert client(["accuracy", "--input", str(scored), "--json"]) == 0
+    rows = {r["name"]: r for r in json.loads(capsys.readouterr().out)}
+    assert rows["descriptive"]["correct"] == 2 and rows["enable"]["correct"] == 2
+    assert rows["overall"]["accuracy"] == pytest.approx(100 * 2 / 3)

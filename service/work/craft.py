@@ -12,7 +12,6 @@ from dataclasses import dataclass
 from typing import Any, ClassVar
 
 from service.errors import ItemError, item_error
-from service.strict import field_path
 from service.work.jobs import Done
 
 CRAFT_ENV = "craft"
@@ -29,20 +28,6 @@ class CraftRewardJob:
     preset: str
     task_id: str
     env: str = CRAFT_ENV
-
-
-def craft_reward_job(item: Any, prefix: tuple[Any, ...] = ()) -> CraftRewardJob | ItemError:
-    """The job of a `/reward` item whose env is craft, or its error (a preset, outcome or task missing)."""
-    from service.vaora.craft import CRAFT_PRESETS, DEFAULT_CRAFT_PRESET
-
-    preset = item.reward or DEFAULT_CRAFT_PRESET
-    if preset not in CRAFT_PRESETS:
-        at = field_path(prefix, "reward")
-        return item_error("bad_reward", at, f"{at}: env craft takes {', '.join(CRAFT_PRESETS)}, not {preset!r}")
-    if item.outcome is not None or item.task_id is None:
-        at = field_path(prefix, "task_id")
-        return item_error("invalid", at, f"{at}: a craft item names its question (task_id); no outcome")
-    return CraftRewardJob(completion=item.completion, preset=preset, task_id=item.task_id)
 
 
 def _truth(task_id: str, causal: bool) -> Any:
