@@ -8,8 +8,8 @@ STAMP := $(VENV)/.installed
 # from PyPI by pip, pinned by sha256 in native/box2d/fetch_box2d.py; scikit-build-core + nanobind,
 # ~1 min of one core); rebuilt when its sources change.
 NATIVE_STAMP := $(VENV)/.native-installed
-NATIVE_SOURCES := native/pyproject.toml native/CMakeLists.txt \
-	$(wildcard native/box2d/* native/src/*.cpp native/src/phyre_native/*.py)
+NATIVE_SOURCES := native/pyproject.toml native/CMakeLists.txt native/craft.cmake \
+	$(wildcard native/box2d/* native/src/*.cpp native/src/phyre_native/*.py native/src/craft_native/*.py)
 
 # chipmunk-js 6.1.2, the original Virtual Tools game's physics, from npm: package-lock.json pins it by
 # its integrity hash; node_modules/ is git-ignored.
@@ -17,8 +17,21 @@ NODE_STAMP := node_modules/.installed
 
 INTEG := .venv-integrations
 INTEG_STAMP := $(INTEG)/.installed
+OPENENV := .venv-openenv
+OPENENV_STAMP := $(OPENENV)/.installed
+VERIFIERS := .venv-verifiers
+VERIFIERS_STAMP := $(VERIFIERS)/.installed
 
-.PHONY: install browser serve test test-integrations bench clean docker-smoke mutation
+# The client supports Python 3.10 (many verl/TRL images run it): its own tests in a 3.10 venv (pyenv's
+# 3.10.13), against a server run by the main venv's Python (the server needs 3.11).
+PY310 := .venv-py310
+PY310_STAMP := $(PY310)/.installed
+CLIENT_TESTS := tests/test_client_client.py tests/test_client_errors.py tests/test_client_limits.py \
+	tests/test_client_passk.py tests/test_client_episode.py tests/test_client_score.py tests/test_client_cli.py \
+	tests/test_client_exported_members.py tests/test_cli_jsonl.py
+
+.PHONY: install browser serve test test-integrations test-protocols test-client-py310 bench clean docker-smoke \
+	mutation
 
 $(STAMP): pyproject.toml clients/pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -73,6 +86,29 @@ test-integrations: $(INTEG_STAMP)
 		tests/test_ray_batch.py tests/test_ray_service.py tests/test_ray_service_faults.py
 	# The long search over the reward grammar (docs/reward.md): minutes, so here rather than in `make test`.
 	$(INTEG)/bin/python -m pytest -q -p no:cacheprovider -m slow tests/test_vaora_honest.py
+	$(MAKE) test-protocols
+
+# The environment protocols' own clients against the server, which runs from .venv: openenv-core's
+# GenericEnvClient, HTTP models, harness session and validator; verifiers 0.4 scoring
+# vaora_client.verifiers. Two venvs of their own: verifiers 0.4.0 pins mcp==2.0.0, which the fastmcp that
+# openenv-core pulls cannot import (and the server pins mcp==2.3.0).
+$(OPENENV_STAMP):
+	test -x $(OPENENV)/bin/python || $(PYTHON) -m venv $(OPENENV)
+	$(OPENENV)/bin/pip install -q --upgrade pip
+	$(OPENENV)/bin/pip install -q openenv-core==0.3.0 httpx pytest pytest-timeout
+	touch $(OPENENV_STAMP)
+
+$(VERIFIERS_STAMP): clients/pyproject.toml
+	test -x $(VERIFIERS)/bin/python || $(PYTHON) -m venv $(VERIFIERS)
+	$(VERIFIERS)/bin/pip install -q --upgrade pip
+	$(VERIFIERS)/bin/pip install -q -e './clients[verifiers]' pytest pytest-timeout
+	touch $(VERIFIERS_STAMP)
+
+test-protocols: install $(OPENENV_STAMP) $(VERIFIERS_STAMP)
+	VAORA_TEST_SERVER_PYTHON=$(abspath $(BIN)/python) $(OPENENV)/bin/python -m pytest -q -p no:cacheprovider \
+		tests/test_openenv_client.py
+	VAORA_TEST_SERVER_PYTHON=$(abspath $(BIN)/python) $(VERIFIERS)/bin/python -m pytest -q -p no:cacheprovider \
+		tests/test_client_verifiers.py
 
 # Mutation testing of the reward's pure code and the claims (mutmut; [tool.mutmut] in pyproject.toml):
 # each mutant is a small change the tests must notice. Long (tens of minutes on 2 cores): not in CI.
@@ -80,6 +116,15 @@ test-integrations: $(INTEG_STAMP)
 mutation: install
 	$(BIN)/mutmut run || true
 	$(BIN)/python benchmarks/mutation_summary.py
+
+$(PY310_STAMP): clients/pyproject.toml
+	test -x $(PY310)/bin/python || PYENV_VERSION=3.10.13 python3.10 -m venv $(PY310)
+	$(PY310)/bin/pip install -q 'pytest>=8' 'pytest-timeout>=2.3' 'hypothesis>=6.100' 'tqdm>=4.66' -e ./clients
+	touch $(PY310_STAMP)
+
+test-client-py310: install $(PY310_STAMP)
+	VAORA_TEST_SERVER_PYTHON=$(abspath $(BIN)/python) $(PY310)/bin/python -m pytest -q -p no:cacheprovider \
+		$(CLIENT_TESTS)
 
 bench: install
 	$(BIN)/python benchmarks/speed_phyre.py
@@ -93,4 +138,4 @@ docker-smoke:
 	TORCH_WHEEL="$(TORCH_WHEEL)" PIP_CA="$(PIP_CA)" docker/smoke.sh $(BASE)
 
 clean:
-	rm -rf $(VENV) $(INTEG) node_modules native/.box2d
+	rm -rf $(VENV) $(INTEG) $(OPENENV) $(VERIFIERS) $(PY310) node_modules native/.box2d

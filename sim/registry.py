@@ -71,6 +71,7 @@ class Environment(Protocol):
 ENVIRONMENTS: dict[str, str] = {
     "phyre": "sim.phyre:PhyreEnvironment",
     "vtools": "sim.vtools:VToolsEnvironment",
+    "craft": "sim.craft.environment:CraftEnvironment",
 }
 _OPTIONS: dict[str, dict[str, Any]] = {}  # constructor keywords per environment (`configure`)
 
@@ -94,8 +95,8 @@ def configure(name: str, **options: Any) -> None:
 
 
 def names() -> tuple[str, ...]:
-    """The registered environment names."""
-    return tuple(sorted(ENVIRONMENTS))
+    """The registered environment names, in registration order (PHYRE, the service's default, first)."""
+    return tuple(ENVIRONMENTS)
 
 
 @cache

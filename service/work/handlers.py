@@ -11,6 +11,7 @@ from typing import Any
 import numpy as np
 
 from service.errors import ItemError, from_sim_error, item_error
+from service.work.craft import run_craft_reward
 from service.work.feedback import run_feedback
 from service.work.gate import ExpertUnavailableError
 from service.work.jobs import Done, DqnJob, RenderJob, SimulateJob
@@ -39,8 +40,9 @@ def _simulate(job: SimulateJob) -> Done:
     import sim
 
     env = sim.get(job.env)
-    outcome, hit = outcome_of(env, job.task_id, job.action, job.action_space or env.action_spaces[0], job.tool)
-    return Done(outcome_value(outcome), rollouts=0 if hit else 1, cache_hits=int(hit))
+    space = job.action_space or env.action_spaces[0]  # the default when none was given, said in the answer
+    outcome, hit = outcome_of(env, job.task_id, job.action, space, job.tool)
+    return Done(outcome_value(outcome, job.action, space), rollouts=0 if hit else 1, cache_hits=int(hit))
 
 
 def _render(job: RenderJob) -> Done:
@@ -77,4 +79,5 @@ def _dqn(job: DqnJob) -> Done | ItemError:
 
 
 
-_HANDLERS = {"simulate": _simulate, "render": _render, "reward": run_reward, "dqn": _dqn, "feedback": run_feedback}
+_HANDLERS = {"simulate": _simulate, "render": _render, "reward": run_reward, "dqn": _dqn, "feedback": run_feedback,
+             "craft_reward": run_craft_reward}

@@ -19,6 +19,7 @@ from service.http.limits import (  # noqa: E402  (the bounds of every number bel
 )
 from service.registry import experts
 from service.registry.splits import SPLIT_NAMES
+from service.vaora.craft import CRAFT_PRESETS
 from service.vaora.presets import REWARD_PRESETS
 from sim.outcome import Action, Event, Outcome, Placement, SceneObject, SimulationStatus
 
@@ -36,8 +37,11 @@ Label = Annotated[str, Field(max_length=64)]
 Expert = Literal[experts.names()]  # type: ignore[valid-type]
 ModelExpert = Literal[experts.model_names()]  # type: ignore[valid-type]
 ExpertSplit = Literal[SPLIT_NAMES]  # type: ignore[valid-type]
-Reward = Literal[REWARD_PRESETS]  # type: ignore[valid-type]  # service.vaora.presets
+# service.vaora.presets; env craft takes service.vaora.craft's presets (the edge checks which env takes which)
+Reward = Literal[REWARD_PRESETS + tuple(CRAFT_PRESETS)]  # type: ignore[valid-type]
 ActionValues = Annotated[list[Finite], Field(min_length=1, max_length=MAX_ACTION_VALUES)]
+# /simulate: an env without actions (CRAFT replays its video) takes `[]`; the others refuse it (422).
+SimulateActionValues = Annotated[list[Finite], Field(max_length=MAX_ACTION_VALUES)]
 
 SIMULATE_EXAMPLE = {
     "env": "phyre",
@@ -69,7 +73,7 @@ class SimulateItemIn(_In):
 
     env: Name = "phyre"
     task_id: TaskId
-    action: ActionValues
+    action: SimulateActionValues = []
     action_space: Name | None = None
     tool: Name | None = None
     render: Literal["gif"] | None = None
@@ -160,6 +164,10 @@ class OutcomeIn(_In):
     placements: Annotated[list[PlacementIn], Field(max_length=MAX_OUTCOME_OBJECTS + 1)] = []
     first_contact_index: Index | None = None
     p_success: Annotated[float, Field(ge=0, le=1)] | None = None
+    # What /simulate adds to an outcome (the space it read, a hint), accepted so that its answer can be
+    # posted back as it came; neither is read.
+    action_space: Name | None = None
+    action_space_hint: Annotated[str, Field(max_length=1000)] | None = None
 
     @model_validator(mode="after")
     def _bounded_cost(self) -> OutcomeIn:
