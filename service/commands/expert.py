@@ -30,6 +30,12 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--candidates", type=int, default=4096, help="proposal draws from the first N actions of the set")
     p.add_argument("--round", type=int, default=0, help="targeted round (its own shards)")
     p.add_argument("--reverse", action="store_true", help="fill targeted shards from the other end (a 2nd process)")
+    p.add_argument("--near", type=int, default=0,
+                   help="instead: this many perturbations per task of the solving actions the cache holds")
+    p.add_argument("--train-tasks-of", default=None, metavar="SPLIT",
+                   help="--targeted/--near: only the training tasks of this split (e.g. cross1)")
+    p.add_argument("--engine", choices=("native", "pybox2d"), default=None,
+                   help="the engine the cache must be built on (default native; pybox2d only when named)")
     p.set_defaults(func=_cache)
 
     p = sub.add_parser("train", help="train a checkpoint on the cache")
@@ -79,10 +85,38 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--out", type=Path, required=True, help="where the copy goes (and its card beside it)")
     p.set_defaults(func=_blend)
 
+    p = sub.add_parser("memory", help="copy a stacked checkpoint with a memory of its split's training rollouts")
+    p.add_argument("--weights", type=Path, required=True, help="stacked checkpoint (its memory, if any, is replaced)")
+    p.add_argument("--split", default="full", help="whose training tasks' rollouts are remembered")
+    p.add_argument("--dir", type=Path, default=DEFAULT_CACHE_DIR)
+    p.add_argument("--out", type=Path, required=True, help="where the copy goes (and its card beside it)")
+    p.set_defaults(func=_memory)
+
 
 def _cache(args: argparse.Namespace) -> int:
+    from expert.engine import EngineMismatch
+
+    try:
+        return _build_cache(args)
+    except EngineMismatch as exc:
+        print(f"expert cache: {exc}", file=sys.stderr)
+        return 2
+
+
+def _build_cache(args: argparse.Namespace) -> int:
     from expert.cache import build
 
+    tasks = None
+    if args.train_tasks_of:
+        from expert.train import split_sides
+
+        tasks = tuple(split_sides(args.train_tasks_of)[0])
+    if args.near:
+        from expert import near
+
+        written = near.build(args.dir, args.near, args.jobs, args.round, engine=args.engine, task_ids=tasks)
+        print(json.dumps({"cache": str(args.dir), "near_per_task": args.near, "shards_written": written}))
+        return 0
     if args.targeted:
         from expert import targeted
 
@@ -90,7 +124,7 @@ def _cache(args: argparse.Namespace) -> int:
             print("--targeted needs --proposal CHECKPOINT", file=sys.stderr)
             return 2
         written = targeted.build(args.proposal, args.dir, args.targeted, args.candidates, args.jobs, args.round,
-                                 reverse=args.reverse)
+                                 reverse=args.reverse, engine=args.engine, task_ids=tasks)
         print(json.dumps({"cache": str(args.dir), "targeted_per_task": args.targeted, "shards_written": written}))
         return 0
 
@@ -98,9 +132,9 @@ def _cache(args: argparse.Namespace) -> int:
         from service.pool.ray_cluster import RayExecutor
 
         with RayExecutor(args.ray) as executor:
-            written = build(args.dir, args.actions, executor.workers, executor=executor)
+            written = build(args.dir, args.actions, executor.workers, executor=executor, engine=args.engine)
     else:
-        written = build(args.dir, args.actions, args.jobs)
+        written = build(args.dir, args.actions, args.jobs, engine=args.engine)
     print(json.dumps({"cache": str(args.dir), "actions_per_task": args.actions, "shards_written": written}))
     return 0
 
@@ -129,6 +163,44 @@ def _blend(args: argparse.Namespace) -> int:
         args.out.with_suffix(".md").write_text(card.read_text() + note)
     print(json.dumps({"out": str(args.out), "blend": args.blend}))
     return 0
+
+
+def _memory(args: argparse.Namespace) -> int:
+    import torch
+
+    from expert import memory
+    from expert.engine import EngineMismatch
+    from expert.weights import load_path
+    from expert.stacked import StackedExpert, with_memory
+
+    torch.set_num_threads(1)
+    expert = load_path(args.weights, args.split)
+    if not isinstance(expert, StackedExpert):
+        print(f"{args.weights} is not a stacked checkpoint", file=sys.stderr)
+        return 2
+    expert.memory = None  # the network's own p is the prior
+    try:
+        mem, report = memory.from_cache(expert, args.split, args.dir)
+    except EngineMismatch as exc:
+        print(f"expert memory: {exc}", file=sys.stderr)
+        return 2
+    meta = json.loads((args.dir / "meta.json").read_text())
+    report = {**report, "engine": meta["engine"], "command": "vaora " + " ".join(shlex.quote(a) for a in sys.argv[1:])}
+    with_memory(args.weights, args.out, mem, report)
+    card = args.weights.with_suffix(".md")
+    text = card.read_text().split(MEMORY_NOTE)[0].rstrip("\n") + "\n" if card.exists() else ""
+    engine = ", ".join(f"{k} {v}" for k, v in meta["engine"].items())
+    note = (f"{MEMORY_NOTE}\n- {report['rollouts']:,} rollouts of {report['tasks']:,} training tasks of `{args.split}` "
+            f"(cache `{_shown(args.dir)}`, {report['near_rollouts']:,} near-solution rollouts in it), labelled by "
+            f"[{engine}].\n- Fitted by leave-one-out log-loss: bandwidth {report['bandwidth']}, prior {report['prior']} "
+            f"rollouts, radius weight {report['r_scale']} (log-loss {report['loo_logloss']} vs the network's "
+            f"{report['net_logloss']} on those rollouts).\n- Command: `{report['command']}`\n")
+    args.out.with_suffix(".md").write_text(text + note)
+    print(json.dumps({k: v for k, v in report.items() if k != "grid"}))
+    return 0
+
+
+MEMORY_NOTE = "\n## Memory of training rollouts (`expert.memory`)\n"
 
 
 def _train(args: argparse.Namespace) -> int:
