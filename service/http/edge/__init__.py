@@ -19,7 +19,10 @@ def decode(kind: str, raw: bytes, limits: Limits) -> Decoded | ItemError:
         body = json.loads(raw, parse_constant=_reject_constant)
     except (ValueError, UnicodeDecodeError, RecursionError) as exc:
         return item_error("invalid_json", "body", f"body is not valid JSON: {exc}")
-    return _READERS[kind](body, limits)
+    try:
+        return _READERS[kind](body, limits)
+    except RecursionError:  # a reader that walks a nested value (pydantic, an embedded JSON string)
+        return item_error("invalid", "body", "body: nested too deeply")
 
 
 def _reject_constant(name: str) -> float:

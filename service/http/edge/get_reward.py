@@ -51,6 +51,8 @@ def _label(label: Any, i: int) -> dict[str, Any] | ItemError:
             return {"env": env, "task_id": task} if sep else {"task_id": text}
         try:
             label = json.loads(text)
+        except RecursionError:  # json nests by recursion: 100k `{` would otherwise escape as a 500
+            return item_error("invalid", f"labels.{i}", f"labels.{i}: JSON nested too deeply")
         except ValueError:
             return item_error("invalid", f"labels.{i}", f"labels.{i}: starts with '{{' but is not JSON")
     return label if isinstance(label, dict) else item_error("invalid", f"labels.{i}", f"labels.{i}: a string or "
