@@ -9,9 +9,12 @@ from typing import Any
 STATUS_OF_CODE: dict[str, int] = {
     "invalid_json": 400,
     "invalid_host": 400,  # the Host header is not in VAORA_ALLOWED_HOSTS
+    "invalid_http": 400,  # the request line or headers cannot be parsed
+    "duplicate_header": 400,  # two Host or X-Request-ID headers: which one is meant is ambiguous
     "unauthorized": 401,  # VAORA_API_KEY is set and the bearer token is missing or wrong
     "body_timeout": 408,  # the body did not arrive in time (VAORA_BODY_TIMEOUT_S)
     "unsupported_media_type": 415,  # a POST body that is not application/json
+    "header_too_large": 431,  # request line and headers past VAORA_MAX_HEADER_BYTES
     "invalid": 422,  # a field has the wrong type or value
     "unknown_field": 422,  # a field the endpoint does not know; the message names the closest one
     "unknown_env": 404,

@@ -82,6 +82,7 @@ class Settings(BaseSettings):
         allowed_hosts: Host headers served (comma-separated; `*`: any; `auto`: loopback names when
             bound to loopback, else any).
         header_timeout_s: a request's headers must arrive within this (slow clients are dropped).
+        max_header_bytes: a request line and headers past this many bytes get 431 (the connection closes).
         body_timeout_s: a request's body must arrive within this (408 past it).
         decoder_processes: helper processes that decode large bodies off the event loop.
         queue_limit: items accepted but not yet answered; past it a request gets 429.
@@ -119,6 +120,7 @@ class Settings(BaseSettings):
     api_key: str = Field("", repr=False)
     allowed_hosts: str = "auto"
     header_timeout_s: float = Field(10.0, gt=0)
+    max_header_bytes: int = Field(64 * 1024, ge=1024)
     body_timeout_s: float = Field(60.0, gt=0)
     decoder_processes: int = Field(1, ge=0, le=16)
     queue_limit: int = Field(DEFAULT_QUEUE_LIMIT, ge=1)

@@ -36,3 +36,71 @@ def test_a_body_nested_100k_deep_is_invalid_json(http: httpx.Client) -> None:
     response = http.post("/reward", content=body, headers={"content-type": "application/json"})
     assert response.status_code == 400 and _error(response)["code"] == "invalid_json"
 
+
+
+def _exchange(server: Server, request: bytes, chunk: bytes = b"", repeat: int = 0) -> bytes:
+    """Send `request`, then `chunk` `repeat` times (stopping once the server closes); all it answered."""
+    port = int(server.url.rsplit(":", 1)[1])
+    with socket.create_connection(("127.0.0.1", port), timeout=30) as sock:
+        sock.sendall(request)
+        try:
+            for _ in range(repeat):
+                sock.sendall(chunk)
+        except OSError:  # the server closed the connection: what it answered is read below
+            pass
+        answer = b""
+        try:
+            while data := sock.recv(65536):
+                answer += data
+        except OSError:
+            pass
+    return answer
+
+
+def _json_of(answer: bytes) -> dict:
+    head, _, body = answer.partition(b"\r\n\r\n")
+    assert b"content-type: application/json" in head.lower(), head
+    return json.loads(body)["error"]
+
+
+def test_headers_past_the_bound_get_431_and_a_closed_connection(server: Server) -> None:
+    # 1 MB of one header, in 64 KB chunks: refused once 64 KiB (the default bound) have arrived
+    answer = _exchange(server, b"GET /healthz HTTP/1.1\r\nHost: 127.0.0.1\r\nX-Big: ", b"a" * 65536, 16)
+    assert answer.startswith(b"HTTP/1.1 431 "), answer[:200]
+    error = _json_of(answer)
+    assert error["code"] == "header_too_large" and "VAORA_MAX_HEADER_BYTES" in error["message"]
+
+
+def test_headers_under_the_bound_are_served(http: httpx.Client) -> None:
+    response = http.get("/healthz", headers={"x-filler": "a" * 60_000})  # under 64 KiB with the rest
+    assert response.status_code == 200 and response.json() == {"status": "ok"}
+
+
+def test_a_malformed_request_line_gets_a_json_400(server: Server) -> None:
+    answer = _exchange(server, b"GET /healthz HTTP/9.9 garbage\r\n\r\n")
+    assert answer.startswith(b"HTTP/1.1 400 "), answer[:200]
+    assert _json_of(answer)["code"] == "invalid_http"
+
+
+def test_two_host_or_request_id_headers_are_refused(server: Server) -> None:
+    twice = (b"Host: 127.0.0.1\r\nHost: evil.example\r\n",
+             b"Host: 127.0.0.1\r\nX-Request-ID: a\r\nX-Request-ID: b\r\n")
+    for extra in twice:
+        answer = _exchange(server, b"GET /healthz HTTP/1.1\r\n" + extra + b"Connection: close\r\n\r\n")
+        assert answer.startswith(b"HTTP/1.1 400 "), answer[:200]
+        assert _json_of(answer)["code"] == "duplicate_header"
+
+
+def test_a_405_names_the_allowed_methods(http: httpx.Client) -> None:
+    response = http.delete("/simulate")
+    assert response.status_code == 405
+    assert response.headers["allow"] == "POST"
+    error = _error(response)
+    assert error["code"] == "method_not_allowed" and "POST" in error["message"]
+
+
+def test_head_answers_like_get_on_the_health_routes(http: httpx.Client) -> None:
+    for path in ("/healthz", "/readyz"):
+        got, head = http.get(path), http.head(path)
+        assert head.status_code == got.status_code and head.content == b""
+        assert head.headers["content-type"] == got.headers["content-type"]

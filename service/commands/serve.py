@@ -23,6 +23,7 @@ FLAGS: tuple[tuple[str, type, str], ...] = (
     ("hybrid_prior", float, "weight of the learned p in the hybrid expert, in rollouts"),
     ("allowed_hosts", str, "Host headers served, comma-separated ('*': any; 'auto': loopback names on loopback)"),
     ("header_timeout_s", float, "seconds a request's headers may take"),
+    ("max_header_bytes", int, "largest request line and headers in bytes (431 past it)"),
     ("body_timeout_s", float, "seconds a request's body may take"),
     ("queue_limit", int, "items accepted and not yet answered before 429"),
     ("item_timeout_s", float, "per-item deadline in seconds"),
@@ -90,7 +91,7 @@ def run(args: argparse.Namespace) -> int:
         access_log=False,
         timeout_graceful_shutdown=int(settings.graceful_timeout_s) or None,
         log_level=settings.log_level.lower(),
-        http=protocol_with_deadline(settings.header_timeout_s),
+        http=protocol_with_deadline(settings.header_timeout_s, settings.max_header_bytes),
     )
     return 0
 

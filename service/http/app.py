@@ -51,11 +51,16 @@ def _install_error_handlers(app: FastAPI) -> None:
         return error_response(from_validation_errors(loc_free))
 
     @app.exception_handler(StarletteHTTPException)
-    async def _http(_: Request, exc: StarletteHTTPException) -> JSONResponse:
+    async def _http(request: Request, exc: StarletteHTTPException) -> JSONResponse:
         code = {404: "not_found", 405: "method_not_allowed"}.get(exc.status_code, "invalid")
-        error = ItemError(code=code, field="path", message=str(exc.detail))
+        headers = dict(exc.headers or {})  # a 405 carries `Allow` (RFC 9110 section 15.5.6)
+        message = str(exc.detail)
+        if exc.status_code == 405 and "Allow" in headers:
+            message = f"method: {request.method[:16]} is not allowed here; allowed: {headers['Allow']}"
+        error = ItemError(code=code, field="method" if exc.status_code == 405 else "path", message=message)
         return JSONResponse(
-            {"error": {**error.to_dict(), "status": exc.status_code}}, status_code=exc.status_code
+            {"error": {**error.to_dict(), "status": exc.status_code}}, status_code=exc.status_code,
+            headers=headers,
         )
 
 

@@ -1,7 +1,8 @@
 """The edge middleware: every decision about a request made before its handler runs, and its refusals.
 
-Request id, Host allow-list (400), bearer auth (401), JSON-only POST bodies (415), body size (413) and
-time (408) limits, a JSON 500 for a genuine bug on a connection that stays usable, access log, metrics.
+Request id, one Host and X-Request-ID (400), Host allow-list (400), bearer auth (401), JSON-only POST
+bodies (415), body size (413) and time (408) limits, a JSON 500 for a genuine bug on a connection that
+stays usable, access log, metrics.
 """
 
 from __future__ import annotations
@@ -11,6 +12,7 @@ import hmac
 import re
 import time
 import uuid
+from typing import Any
 
 from fastapi.responses import JSONResponse
 from starlette.types import ASGIApp, Message, Receive, Scope, Send
@@ -21,6 +23,7 @@ from service.http.metrics import Metrics
 from service.settings import Settings
 
 REQUEST_ID_HEADER = "x-request-id"
+SINGLE_HEADERS = (b"host", REQUEST_ID_HEADER.encode())  # at most one of each per request
 REQUEST_ID_OK = re.compile(r"^[A-Za-z0-9._:\-]{1,128}$")  # echoed in headers and logs: no spaces or controls
 DRAIN_FACTOR = 8  # an over-limit body up to 8x the limit is read and dropped so the client sees the 413
 DRAIN_TIMEOUT_S = 5.0  # a refused body is read and dropped for at most this long
@@ -83,7 +86,8 @@ class EdgeMiddleware:
             await self.app(scope, receive, send)
             return
         started = time.perf_counter()
-        headers = dict(scope.get("headers") or ())
+        raw_headers = scope.get("headers") or ()
+        headers = dict(raw_headers)
         given = headers.get(REQUEST_ID_HEADER.encode(), b"").decode("latin-1")
         request_id = given if REQUEST_ID_OK.match(given) else uuid.uuid4().hex
         token = service_logging.REQUEST_ID.set(request_id)
@@ -118,7 +122,7 @@ class EdgeMiddleware:
         except ValueError:
             declared = 0
         try:
-            refusal = self._refusal(scope, headers)
+            refusal = _duplicate(raw_headers) or self._refusal(scope, headers)
             if refusal is not None:
                 await self._drain(receive, 0, declared)
                 await self._answer(send_with_id, refusal, close=declared > self.limit)
@@ -204,6 +208,14 @@ class EdgeMiddleware:
         if error.code == "unauthorized":
             response.headers["www-authenticate"] = "Bearer"
         await response({"type": "http"}, _no_receive, send)
+
+
+def _duplicate(raw_headers: Any) -> ItemError | None:
+    """Two `Host` or `X-Request-ID` headers are ambiguous (a proxy and the app may read different ones)."""
+    for name in SINGLE_HEADERS:
+        if sum(1 for key, _ in raw_headers if key == name) > 1:
+            return item_error("duplicate_header", name.decode(), f"{name.decode()}: sent more than once")
+    return None
 
 
 async def _no_receive() -> Message:

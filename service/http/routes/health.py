@@ -12,7 +12,7 @@ router = APIRouter(tags=["health"])
 NEEDS_DQN = ("dqn", "hybrid")  # default experts that need the learned model loaded
 
 
-@router.get("/healthz", response_model=HealthOut, summary="Alive")
+@router.api_route("/healthz", methods=["GET", "HEAD"], response_model=HealthOut, summary="Alive")
 async def healthz() -> HealthOut:
     """200 while the process serves HTTP."""
     return HealthOut(status="ok")
@@ -84,8 +84,9 @@ def readiness(runtime: Runtime) -> ReadyOut:
     )
 
 
-@router.get(
+@router.api_route(
     "/readyz",
+    methods=["GET", "HEAD"],  # load balancers probe with either
     response_model=ReadyOut,
     responses={503: {"model": ReadyOut, "description": "Not ready"}},
     summary="Ready: pool warm, tasks and expert loaded (503 with reasons otherwise)",
