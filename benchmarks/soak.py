@@ -63,7 +63,8 @@ def _start(workers: int) -> tuple[str, "asyncio.subprocess.Process | None", obje
 
     port = _free_port()
     env = {**os.environ, "VAORA_PORT": str(port), "VAORA_HOST": "127.0.0.1", "VAORA_WORKERS": str(workers),
-           "VAORA_EXPERT": "sim", "VAORA_LOG_LEVEL": "WARNING", "VAORA_ITEM_TIMEOUT_S": str(ITEM_TIMEOUT_S)}
+           "VAORA_EXPERT": "sim", "VAORA_LOG_LEVEL": "WARNING", "VAORA_ITEM_TIMEOUT_S": str(ITEM_TIMEOUT_S),
+           "VAORA_READYZ_DETAIL": "1"}
     proc = subprocess.Popen([sys.executable, "-m", "service", "serve"], cwd=ROOT, env=env,
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     url = f"http://127.0.0.1:{port}"

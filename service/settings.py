@@ -83,6 +83,8 @@ class Settings(BaseSettings):
             bound to loopback, else any).
         header_timeout_s: a request's headers must arrive within this (slow clients are dropped).
         max_header_bytes: a request line and headers past this many bytes get 431 (the connection closes).
+        readyz_detail: with no API key set, `/readyz` shows worker PIDs and error text (for debugging);
+            with a key set they are shown to a caller with a valid key only.
         body_timeout_s: a request's body must arrive within this (408 past it).
         decoder_processes: helper processes that decode large bodies off the event loop.
         queue_limit: items accepted but not yet answered; past it a request gets 429.
@@ -121,6 +123,7 @@ class Settings(BaseSettings):
     allowed_hosts: str = "auto"
     header_timeout_s: float = Field(10.0, gt=0)
     max_header_bytes: int = Field(64 * 1024, ge=1024)
+    readyz_detail: bool = False
     body_timeout_s: float = Field(60.0, gt=0)
     decoder_processes: int = Field(1, ge=0, le=16)
     queue_limit: int = Field(DEFAULT_QUEUE_LIMIT, ge=1)

@@ -29,7 +29,8 @@ def cluster() -> Iterator[object]:
 
 
 def _ray_server(cluster, folder, **settings: str) -> Server:
-    return start_server(folder, VAORA_BACKEND="ray", VAORA_RAY_ADDRESS=cluster.address, **settings)
+    return start_server(folder, VAORA_BACKEND="ray", VAORA_RAY_ADDRESS=cluster.address,
+                        VAORA_READYZ_DETAIL="1", **settings)
 
 
 @pytest.fixture(scope="module")

@@ -30,6 +30,7 @@ def faulty(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Server]:
         VAORA_CHUNK_ITEMS="8",
         VAORA_LOG_LEVEL="INFO",
         VAORA_EXPERT="dqn",
+        VAORA_READYZ_DETAIL="1",  # these tests find worker PIDs in /readyz
     )
     _URL[:] = [srv.url]
     yield srv

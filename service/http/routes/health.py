@@ -2,10 +2,11 @@
 
 from __future__ import annotations
 
-from fastapi import APIRouter, Response
+from fastapi import APIRouter, Request, Response
 
 from service.http.deps import Runtime, RuntimeDep
 from service.http.metrics import CONTENT_TYPE
+from service.http.middleware import bearer_ok
 from service.http.schemas import HealthOut, LimitsOut, ReadyOut, WorkerOut
 
 router = APIRouter(tags=["health"])
@@ -18,22 +19,28 @@ async def healthz() -> HealthOut:
     return HealthOut(status="ok")
 
 
-def readiness(runtime: Runtime) -> ReadyOut:
-    """Each check with its reason: pool warm, tasks loaded, default expert loaded in every worker."""
+def readiness(runtime: Runtime, detail: bool = True) -> ReadyOut:
+    """Each check with its reason; ready while at least one worker serves.
+
+    200 (`ok`) with every worker preloaded and responsive; 200 `degraded` (a reason says why) while some
+    respawn or are stuck but another serves, so a load balancer keeps the replica; 503 (`not_ready`) only
+    when no worker can serve, the tasks or the default expert are not loaded, or the pool is closing.
+    Without `detail` the body omits worker PIDs and error text (they help an attacker, not a balancer).
+    """
     stats = runtime.pool.stats()
     reasons: list[str] = []
     tasks = {name: len(env.task_ids()) for name, env in runtime.envs.items()}
     tasks_ok = runtime.load_error is None and all(tasks.get(n) for n in runtime.settings.env_names())
     if not tasks_ok:
-        reasons.append(runtime.load_error or "tasks are still loading")
+        reasons.append((runtime.load_error if detail else None) or "tasks are still loading")
     pool_ok = stats.ready
     if stats.closing:
         reasons.append("shutting down")
     elif not pool_ok:
         waiting = [w for w in stats.workers if not w.ready]
         reasons.append(
-            f"{len(waiting)} of {len(stats.workers)} workers not ready"
-            + "".join(f"; slot {w.slot}: {w.last_error}" for w in waiting if w.last_error)
+            f"{len(waiting)} of {len(stats.workers)} workers not ready (starting or respawning)"
+            + "".join(f"; slot {w.slot}: {w.last_error}" for w in waiting if w.last_error and detail)
         )
     expert: dict[str, str] = {}
     for worker in stats.workers:
@@ -46,34 +53,38 @@ def readiness(runtime: Runtime) -> ReadyOut:
         if not expert_ok:
             reasons.append(
                 f"expert 'dqn' (VAORA_EXPERT={runtime.settings.expert}) not loaded: "
-                f"{state or 'workers still starting'}"
+                f"{(state if detail else 'not loaded') if state else 'workers still starting'}"
             )
+    if not detail:
+        expert = {name: "ok" if state == "ok" else "not_loaded" for name, state in expert.items()}
     # A worker past half its item deadline is stuck (stopped, or on a pathological item): the pool still
     # serves with the others, so that is degraded; with every worker stuck it is not ready.
     stuck_after = runtime.settings.item_timeout_s / 2
     stuck = [w for w in stats.workers if w.busy_s > stuck_after]
     for w in stuck:
-        reasons.append(f"slot {w.slot} (pid {w.pid}) busy on one item for {w.busy_s:.0f} s "
-                       f"(past half of VAORA_ITEM_TIMEOUT_S)")
+        who = f"slot {w.slot} (pid {w.pid})" if detail else f"slot {w.slot}"
+        reasons.append(f"{who} busy on one item for {w.busy_s:.0f} s (past half of VAORA_ITEM_TIMEOUT_S)")
+    serving = [w for w in stats.workers if w.ready and w.busy_s <= stuck_after]
     responsive = not stats.workers or len(stuck) < len(stats.workers)
-    checks = {"pool": pool_ok, "tasks": tasks_ok, "expert": expert_ok, "workers_responsive": responsive}
+    checks = {"pool": pool_ok, "tasks": tasks_ok, "expert": expert_ok, "workers_responsive": responsive,
+              "serving": bool(serving) and not stats.closing}
     workers = [
         WorkerOut(
             slot=w.slot,
-            pid=w.pid,
+            pid=w.pid if detail else None,
             ready=w.ready,
             busy=w.busy,
             items_done=w.items_done,
-            last_error=w.last_error,
+            last_error=w.last_error if detail else None,
             busy_s=round(w.busy_s, 3),
             stuck=w.busy_s > stuck_after,
         )
         for w in stats.workers
     ]
-    ready = all(checks.values())
+    ready = checks["serving"] and tasks_ok and expert_ok
     return ReadyOut(
         ready=ready,
-        status="not_ready" if not ready else ("degraded" if stuck else "ok"),
+        status="not_ready" if not ready else ("ok" if all(checks.values()) else "degraded"),
         checks=checks,
         reasons=reasons,
         workers=workers,
@@ -89,11 +100,17 @@ def readiness(runtime: Runtime) -> ReadyOut:
     methods=["GET", "HEAD"],  # load balancers probe with either
     response_model=ReadyOut,
     responses={503: {"model": ReadyOut, "description": "Not ready"}},
-    summary="Ready: pool warm, tasks and expert loaded (503 with reasons otherwise)",
+    summary="Ready: a worker serves, tasks and expert loaded (503 with reasons otherwise)",
 )
-async def readyz(runtime: RuntimeDep, response: Response) -> ReadyOut:
-    """200 when every check passes, else 503; the body says which and why."""
-    ready = readiness(runtime)
+async def readyz(runtime: RuntimeDep, request: Request, response: Response) -> ReadyOut:
+    """200 while a worker serves (`degraded` says why not all do), else 503; the body says which and why.
+
+    Worker PIDs and error text are shown to a caller with a valid key; with no key set, only when
+    `VAORA_READYZ_DETAIL` says so (a debugging server).
+    """
+    keys = tuple(key.encode() for key in runtime.settings.api_keys())
+    detail = bearer_ok(dict(request.scope["headers"]), keys) if keys else runtime.settings.readyz_detail
+    ready = readiness(runtime, detail)
     if not ready.ready:
         response.status_code = 503
     return ready
