@@ -83,6 +83,8 @@ class Settings(BaseSettings):
             bound to loopback, else any).
         header_timeout_s: a request's headers must arrive within this (slow clients are dropped).
         max_header_bytes: a request line and headers past this many bytes get 431 (the connection closes).
+        max_rollouts_per_request: rollouts one request may cost (1 per simulated item, 1 + K per
+            Monte-Carlo or hybrid item); past it 413 before anything is queued.
         readyz_detail: with no API key set, `/readyz` shows worker PIDs and error text (for debugging);
             with a key set they are shown to a caller with a valid key only.
         body_timeout_s: a request's body must arrive within this (408 past it).
@@ -124,6 +126,7 @@ class Settings(BaseSettings):
     header_timeout_s: float = Field(10.0, gt=0)
     max_header_bytes: int = Field(64 * 1024, ge=1024)
     readyz_detail: bool = False
+    max_rollouts_per_request: int = Field(8192, ge=1)
     body_timeout_s: float = Field(60.0, gt=0)
     decoder_processes: int = Field(1, ge=0, le=16)
     queue_limit: int = Field(DEFAULT_QUEUE_LIMIT, ge=1)

@@ -104,3 +104,25 @@ def test_head_answers_like_get_on_the_health_routes(http: httpx.Client) -> None:
         got, head = http.get(path), http.head(path)
         assert head.status_code == got.status_code and head.content == b""
         assert head.headers["content-type"] == got.headers["content-type"]
+
+
+def test_a_monte_carlo_batch_over_the_rollout_budget_is_refused_before_queueing(http: httpx.Client) -> None:
+    # 500 items x (1 + VAORA_MC_K=16) = 8,500 rollouts > the default 8,192 per request
+    items = [{"task_id": "00000:000", "completion": f"<action>[{i % 200 + 20}, 100, 10]</action>",
+              "expert": "mc"} for i in range(500)]
+    response = http.post("/reward", json={"items": items})
+    assert response.status_code == 413, response.text[:300]
+    error = _error(response)
+    assert error["code"] == "limit_exceeded" and "VAORA_MAX_ROLLOUTS_PER_REQUEST" in error["message"]
+    assert "8500" in error["message"]
+    # the same items with the simulator's expert are 1,000 rollouts: served
+    cheap = http.post("/reward", json={"items": [{**item, "expert": "sim"} for item in items]})
+    assert cheap.status_code == 200 and len(cheap.json()["results"]) == 500
+
+
+def test_a_feedback_episode_over_the_rollout_budget_is_refused(http: httpx.Client) -> None:
+    attempts = [{"completion": f"<action>[{20 + 10 * i}, 100, 10]</action>"} for i in range(16)]
+    episode = {"task_id": "00000:000", "expert": "hybrid", "attempts": attempts}  # 16 x (1 + 4) = 80
+    response = http.post("/feedback", json={"items": [episode] * 120})  # 9,600 rollouts
+    assert response.status_code == 413, response.text[:300]
+    assert "VAORA_MAX_ROLLOUTS_PER_REQUEST" in _error(response)["message"]

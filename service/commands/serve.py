@@ -29,6 +29,7 @@ FLAGS: tuple[tuple[str, type, str], ...] = (
     ("item_timeout_s", float, "per-item deadline in seconds"),
     ("max_body_bytes", int, "largest request body"),
     ("max_batch_items", int, "most items per request"),
+    ("max_rollouts_per_request", int, "most rollouts one request may cost (413 past it)"),
     ("max_completion_chars", int, "longest completion"),
     ("max_dqn_actions", int, "most actions per /dqn call"),
     ("outcome_cache_size", int, "outcomes cached per worker"),

@@ -1,7 +1,8 @@
 """The edge: a request body becomes typed jobs here, once (env, expert, split, preset, action space).
 
-`decode(kind, raw, limits)` is pure and picklable: the app runs it inline for small bodies and in a
-decoder process for large ones (`service.http.decoder`), so a 15 MB body never holds the event loop.
+`decode(kind, raw, limits)` reads and prices a body (`service.http.edge.cost`); it is pure and
+picklable: the app runs it inline for small bodies and in a decoder process for large ones
+(`service.http.decoder`), so a 15 MB body never holds the event loop.
 """
 
 from __future__ import annotations
@@ -10,6 +11,7 @@ import json
 
 from service.errors import ItemError, item_error
 from service.http.edge import dqn, feedback, get_reward, reward, simulate
+from service.http.edge.cost import priced
 from service.http.edge.types import Decoded, Limits
 
 
@@ -20,9 +22,10 @@ def decode(kind: str, raw: bytes, limits: Limits) -> Decoded | ItemError:
     except (ValueError, UnicodeDecodeError, RecursionError) as exc:
         return item_error("invalid_json", "body", f"body is not valid JSON: {exc}")
     try:
-        return _READERS[kind](body, limits)
+        decoded = _READERS[kind](body, limits)
     except RecursionError:  # a reader that walks a nested value (pydantic, an embedded JSON string)
         return item_error("invalid", "body", "body: nested too deeply")
+    return decoded if isinstance(decoded, ItemError) else priced(decoded, limits)
 
 
 def _reject_constant(name: str) -> float:

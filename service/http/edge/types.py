@@ -19,6 +19,9 @@ from service.http.strict import batch_items, validate
 # The MC and hybrid experts run K rollouts per action (~3 ms each): 4096 rollouts ~ 12 s of one core,
 # inside the default 30 s item deadline.
 MAX_MC_ROLLOUTS = 4096
+# Every request is priced in rollouts (service.http.edge.cost): a GRPO step of 4,096 completions with the
+# learned expert is 4,096; twice that is ~25 s of one core at ~3 ms per rollout.
+MAX_ROLLOUTS_PER_REQUEST = 8192
 
 
 @dataclass(frozen=True, slots=True)
@@ -39,6 +42,7 @@ class Limits:
     mc_sigma: float
     hybrid_k: int
     hybrid_prior: float
+    max_rollouts_per_request: int = MAX_ROLLOUTS_PER_REQUEST
     max_mc_rollouts: int = MAX_MC_ROLLOUTS
     max_action_values: int = MAX_ACTION_VALUES
     max_outcome_objects: int = MAX_OUTCOME_OBJECTS

@@ -211,6 +211,7 @@ class LimitsOut(BaseModel):
     max_batch_items: int
     max_completion_chars: int
     max_dqn_actions: int
+    max_rollouts_per_request: int
     max_mc_rollouts: int
     max_action_values: int
     max_outcome_objects: int

@@ -1,0 +1,39 @@
+"""What a request costs, in rollouts, priced once before any of it is queued.
+
+One rule for every route: a simulated or rendered item is 1 rollout, a reward item is 1 plus the K
+rollouts of its Monte-Carlo or hybrid expert, a `/dqn` call K per action (0 for the learned expert, a
+network pass), a `/feedback` episode the sum of its attempts. Past `VAORA_MAX_ROLLOUTS_PER_REQUEST` the
+request is refused (413) before a worker sees it, so one body cannot buy minutes of CPU.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from service.errors import ItemError, item_error
+from service.http.edge.types import Decoded, Limits
+from service.work.jobs import DqnJob, FeedbackJob, RewardJob
+
+
+def rollouts_of(job: Any) -> int:
+    """The rollouts one decoded job will run at most (an ItemError runs none)."""
+    if isinstance(job, ItemError):
+        return 0
+    if isinstance(job, RewardJob):
+        return 1 + job.expert.k
+    if isinstance(job, DqnJob):
+        return len(job.actions) * job.expert.k
+    if isinstance(job, FeedbackJob):
+        return sum(1 if a.reward is None else rollouts_of(a.reward) for a in job.attempts)
+    return 1  # a simulated or rendered action
+
+
+def priced(decoded: Decoded, limits: Limits) -> Decoded | ItemError:
+    """The request as decoded, or 413 naming the setting when its rollouts pass the budget."""
+    total = sum(rollouts_of(job) for job in decoded.entries)
+    if total <= limits.max_rollouts_per_request:
+        return decoded
+    return item_error("limit_exceeded", decoded.path if decoded.batch else "body",
+                      f"{decoded.path if decoded.batch else 'body'}: {total} rollouts, limit "
+                      f"{limits.max_rollouts_per_request} per request (VAORA_MAX_ROLLOUTS_PER_REQUEST; "
+                      f"Monte-Carlo and hybrid items cost VAORA_MC_K / VAORA_HYBRID_K each)")
