@@ -29,6 +29,7 @@ STATUS_OF_CODE: dict[str, int] = {
     "not_found": 404,
     "method_not_allowed": 405,
     "queue_full": 429,
+    "client_closed": 499,  # the client left before its answer (nginx's convention); its work was dropped
     "not_ready": 503,
     "expert_unavailable": 503,
     "worker_crashed": 503,

@@ -25,3 +25,14 @@ def test_put_back_goes_to_the_front_of_its_lane() -> None:
     assert queue.take(5) == [2, 3] and queue.take(5) == [10, 11] and len(queue) == 0
     queue.put_back(a, [7])  # a lane that had emptied comes back
     assert queue.drain() == [7] and not queue
+
+
+def test_a_removed_lane_drops_only_its_queued_items() -> None:
+    queue: FairQueue[int] = FairQueue()
+    gone, stays = object(), object()
+    queue.push(gone, range(10))
+    queue.push(stays, [100, 101])
+    queue.take(4)  # four of `gone` are running: removal cannot take them back
+    assert queue.remove_lane(gone) == 6 and len(queue) == 2
+    assert queue.remove_lane(gone) == 0
+    assert queue.take(5) == [100, 101] and not queue

@@ -14,6 +14,7 @@ from service.errors import ItemError, ServiceError, item_error
 from service.http.decoder import Decoder
 from service.http.edge.types import Decoded, Limits
 from service.http.metrics import Metrics
+from service.http.middleware import CLIENT_RECEIVE, ClientClosed
 from service.pool.pool import WorkerPool
 from service.pool.state import PoolClosedError, QueueFullError
 from service.settings import Settings
@@ -80,9 +81,35 @@ async def run_jobs(runtime: Runtime, jobs: Sequence[Any], keys: Sequence[Any] | 
         ) from None
     except PoolClosedError as exc:
         raise ServiceError(item_error("shutting_down", "request", str(exc)), retry_after=1) from None
-    results = await asyncio.wrap_future(future)
+    results = await _unless_client_leaves(runtime, future)
     runtime.metrics.observe_results(jobs, results)
     return results
+
+
+async def _unless_client_leaves(runtime: Runtime, future: Any) -> list[Any]:
+    """The batch's results, or ClientClosed once the client disconnects (its queued items dropped)."""
+    waiter = asyncio.wrap_future(future)
+    receive = CLIENT_RECEIVE.get()
+    if receive is None:
+        return await waiter
+    gone = asyncio.ensure_future(_disconnected(receive))
+    try:
+        await asyncio.wait({waiter, gone}, return_when=asyncio.FIRST_COMPLETED)
+    finally:
+        gone.cancel()
+    if waiter.done() and not waiter.cancelled():
+        return waiter.result()
+    cancel = getattr(runtime.pool, "cancel", None)  # a backend without it lets the batch finish
+    if cancel is not None:
+        cancel(future)
+    waiter.cancel()
+    raise ClientClosed
+
+
+async def _disconnected(receive: Any) -> None:
+    """Returns when the client has gone (the body is already read: the next message is the disconnect)."""
+    while (await receive())["type"] != "http.disconnect":
+        pass
 
 
 async def strict_query(request: Request) -> None:

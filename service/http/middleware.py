@@ -12,6 +12,7 @@ import hmac
 import re
 import time
 import uuid
+from contextvars import ContextVar
 from typing import Any
 
 from fastapi.responses import JSONResponse
@@ -27,6 +28,14 @@ SINGLE_HEADERS = (b"host", REQUEST_ID_HEADER.encode())  # at most one of each pe
 REQUEST_ID_OK = re.compile(r"^[A-Za-z0-9._:\-]{1,128}$")  # echoed in headers and logs: no spaces or controls
 DRAIN_FACTOR = 8  # an over-limit body up to 8x the limit is read and dropped so the client sees the 413
 DRAIN_TIMEOUT_S = 5.0  # a refused body is read and dropped for at most this long
+# The request's own `receive`, so a handler waiting on workers can tell when its client has left.
+CLIENT_RECEIVE: ContextVar[Receive | None] = ContextVar("vaora_client_receive", default=None)
+
+
+class ClientClosed(Exception):
+    """The client disconnected before its answer: its queued work was dropped (logged as 499)."""
+
+
 class _TooLarge(Exception):
     pass
 
@@ -91,6 +100,7 @@ class EdgeMiddleware:
         given = headers.get(REQUEST_ID_HEADER.encode(), b"").decode("latin-1")
         request_id = given if REQUEST_ID_OK.match(given) else uuid.uuid4().hex
         token = service_logging.REQUEST_ID.set(request_id)
+        receive_token = CLIENT_RECEIVE.set(receive)
         status = {"code": 500, "started": False}
 
         async def send_with_id(message: Message) -> None:
@@ -135,6 +145,10 @@ class EdgeMiddleware:
             if not status["started"]:
                 await self._drain(receive, seen, declared)
                 await self._too_large(send_with_id, seen)
+        except ClientClosed:  # nobody reads this answer; it makes the access log and metrics say 499
+            if not status["started"]:
+                await self._answer(send_with_id, item_error("client_closed", "request", "request: the "
+                                   "client disconnected; its queued items were dropped"), close=True)
         except _BodyTimeout:
             if not status["started"]:
                 error = item_error("body_timeout", "body", f"body: not received within {self.body_timeout_s:g} s "
@@ -162,6 +176,7 @@ class EdgeMiddleware:
                 },
             )
             service_logging.REQUEST_ID.reset(token)
+            CLIENT_RECEIVE.reset(receive_token)
 
     def _refusal(self, scope: Scope, headers: dict[bytes, bytes]) -> ItemError | None:
         """Why the request is refused before its handler runs (host, auth, media type), or None."""

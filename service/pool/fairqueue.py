@@ -55,6 +55,15 @@ class FairQueue(Generic[T]):
             self._lanes.appendleft((lane, deque(items)))
         self._size += len(items)
 
+    def remove_lane(self, lane: object) -> int:
+        """Drop a lane and its queued items (its caller left); how many were dropped."""
+        for i, (name, queue) in enumerate(self._lanes):
+            if name is lane:
+                del self._lanes[i]
+                self._size -= len(queue)
+                return len(queue)
+        return 0
+
     def drain(self) -> list[T]:
         """Remove and return every item."""
         items = [item for _, queue in self._lanes for item in queue]

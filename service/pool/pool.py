@@ -150,6 +150,7 @@ class WorkerPool(Generic[P, R]):
         if keys is not None:
             order = sorted(range(n), key=lambda i: str(keys[i]))
         batch = _Batch(future, [None] * n, n)
+        future.vaora_batch = batch  # type: ignore[attr-defined]  # for `cancel`
         with self._work:
             if self._closing:
                 raise PoolClosedError("the pool is shutting down")
@@ -163,6 +164,19 @@ class WorkerPool(Generic[P, R]):
             self._accepted += n
             self._work.notify_all()
         return future
+
+    def cancel(self, future: Future) -> int:
+        """Drop the queued items of a submitted batch (its caller left); chunks already sent to a worker
+        finish (at most `chunk_items` items each) and their results are dropped. Returns items dropped."""
+        batch = getattr(future, "vaora_batch", None)
+        if batch is None:
+            return 0
+        with self._work:
+            dropped = self._pending.remove_lane(batch)
+            self._accepted -= dropped
+            batch.remaining -= dropped
+        future.cancel()
+        return dropped
 
     def stats(self) -> PoolStats:
         """A snapshot of the pool's state."""
