@@ -108,8 +108,8 @@ def test_head_answers_like_get_on_the_health_routes(http: httpx.Client) -> None:
 
 def test_a_monte_carlo_batch_over_the_rollout_budget_is_refused_before_queueing(http: httpx.Client) -> None:
     # 500 items x (1 + VAORA_MC_K=16) = 8,500 rollouts > the default 8,192 per request
-    items = [{"task_id": "00000:000", "completion": f"<action>[{i % 200 + 20}, 100, 10]</action>",
-              "expert": "mc"} for i in range(500)]
+    items = [{"task_id": "00000:000", "completion": f"<action>[{i % 200 + 20}, {60 + i // 200 * 40}, 10]"
+              "</action>", "expert": "mc"} for i in range(500)]  # 500 distinct items
     response = http.post("/reward", json={"items": items})
     assert response.status_code == 413, response.text[:300]
     error = _error(response)
@@ -121,8 +121,23 @@ def test_a_monte_carlo_batch_over_the_rollout_budget_is_refused_before_queueing(
 
 
 def test_a_feedback_episode_over_the_rollout_budget_is_refused(http: httpx.Client) -> None:
-    attempts = [{"completion": f"<action>[{20 + 10 * i}, 100, 10]</action>"} for i in range(16)]
-    episode = {"task_id": "00000:000", "expert": "hybrid", "attempts": attempts}  # 16 x (1 + 4) = 80
-    response = http.post("/feedback", json={"items": [episode] * 120})  # 9,600 rollouts
+    episodes = [{"task_id": "00000:000", "expert": "hybrid",  # 16 x (1 + 4) = 80 rollouts each
+                 "attempts": [{"completion": f"<action>[{20 + 10 * i}, {20 + e}, 10]</action>"}
+                              for i in range(16)]}
+                for e in range(120)]  # 120 distinct episodes: 9,600 rollouts
+    response = http.post("/feedback", json={"items": episodes})
     assert response.status_code == 413, response.text[:300]
     assert "VAORA_MAX_ROLLOUTS_PER_REQUEST" in _error(response)["message"]
+
+
+def test_identical_items_share_one_result_and_one_price(http: httpx.Client) -> None:
+    # 600 copies of one MC item: 600 x 17 rollouts if each paid its own, 17 when they share one run
+    item = {"task_id": "00000:000", "completion": "<action>[80, 120, 12]</action>", "expert": "mc"}
+    other = {**item, "completion": "<action>[30, 40, 9]</action>"}
+    response = http.post("/reward", json={"items": [item] * 300 + [other] + [item] * 300})
+    assert response.status_code == 200, response.text[:300]
+    results = response.json()["results"]
+    assert len(results) == 601 and all("error" not in r for r in results)
+    assert all(r == results[0] for r in results[:300] + results[301:])  # fanned out in order
+    alone = http.post("/reward", json=other).json()
+    assert results[300]["score"] == alone["score"]

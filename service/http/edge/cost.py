@@ -2,7 +2,8 @@
 
 One rule for every route: a simulated or rendered item is 1 rollout, a reward item is 1 plus the K
 rollouts of its Monte-Carlo or hybrid expert, a `/dqn` call K per action (0 for the learned expert, a
-network pass), a `/feedback` episode the sum of its attempts. Past `VAORA_MAX_ROLLOUTS_PER_REQUEST` the
+network pass), a `/feedback` episode the sum of its attempts; identical items of one request run once
+and are priced once. Past `VAORA_MAX_ROLLOUTS_PER_REQUEST` the
 request is refused (413) before a worker sees it, so one body cannot buy minutes of CPU.
 """
 
@@ -13,6 +14,16 @@ from typing import Any
 from service.errors import ItemError, item_error
 from service.http.edge.types import Decoded, Limits
 from service.work.jobs import DqnJob, FeedbackJob, RewardJob
+
+
+def same_work(job: Any) -> Any:
+    """What makes two jobs the same work: the job itself when hashable (frozen dataclasses of values),
+    else a key of its own (a `/dqn` job holds an array), so identical items in one request run once."""
+    try:
+        hash(job)
+    except TypeError:
+        return object()
+    return job
 
 
 def rollouts_of(job: Any) -> int:
@@ -30,7 +41,8 @@ def rollouts_of(job: Any) -> int:
 
 def priced(decoded: Decoded, limits: Limits) -> Decoded | ItemError:
     """The request as decoded, or 413 naming the setting when its rollouts pass the budget."""
-    total = sum(rollouts_of(job) for job in decoded.entries)
+    unique = {same_work(job): job for job in decoded.entries if not isinstance(job, ItemError)}
+    total = sum(rollouts_of(job) for job in unique.values())  # identical items run once
     if total <= limits.max_rollouts_per_request:
         return decoded
     return item_error("limit_exceeded", decoded.path if decoded.batch else "body",

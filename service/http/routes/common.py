@@ -11,6 +11,7 @@ from pydantic_core import to_json
 from service import logging as service_logging
 from service.errors import ItemError, ServiceError
 from service.http.deps import Runtime, run_jobs
+from service.http.edge.cost import same_work
 from service.http.edge.types import Decoded
 from service.http.schemas import ErrorEnvelope
 
@@ -40,10 +41,17 @@ async def run_items(runtime: Runtime, request: Decoded, key: Callable[[Any], Any
     """Run every item's job; return, per item in order, its `Done` or its ItemError (at its item path)."""
     out: list[Any] = list(request.entries)
     where = [i for i, entry in enumerate(out) if not isinstance(entry, ItemError)]
-    jobs = [out[i] for i in where]
+    unique: dict[Any, int] = {}  # identical items share one run, answered in each item's place
+    jobs: list[Any] = []
+    runs: list[int] = []
+    for i in where:
+        n = unique.setdefault(same_work(out[i]), len(jobs))
+        if n == len(jobs):
+            jobs.append(out[i])
+        runs.append(n)
     results = await run_jobs(runtime, jobs, None if key is None else [key(job) for job in jobs])
-    for i, result in zip(where, results, strict=True):
-        out[i] = result
+    for i, n in zip(where, runs, strict=True):
+        out[i] = results[n]
     if request.batch:
         out = [r.at(f"{request.path}.{i}") if isinstance(r, ItemError) else r for i, r in enumerate(out)]
     _log_failures(out, request.batch)
