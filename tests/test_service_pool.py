@@ -158,7 +158,8 @@ def _statuses_until(server: Server, thread: threading.Thread, seconds: float) ->
         body = server.readyz()
         seen.add(body["status"])
         if body["status"] == "degraded":
-            assert any(w["stuck"] for w in body["workers"]) and body["reasons"]
+            # a stuck worker, or its replacement still preloading: either way a reason says so
+            assert (any(w["stuck"] for w in body["workers"]) or not body["checks"]["pool"]) and body["reasons"]
         time.sleep(0.05)
     return seen
 

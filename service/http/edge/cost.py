@@ -13,7 +13,8 @@ from typing import Any
 
 from service.errors import ItemError, item_error
 from service.http.edge.types import Decoded, Limits
-from service.work.jobs import DqnJob, FeedbackJob, RewardJob
+from service.registry import experts
+from service.work.jobs import DqnJob, ExpertChoice, FeedbackJob, RewardJob
 
 
 def same_work(job: Any) -> Any:
@@ -31,12 +32,20 @@ def rollouts_of(job: Any) -> int:
     if isinstance(job, ItemError):
         return 0
     if isinstance(job, RewardJob):
-        return 1 + job.expert.k
+        return 1 + _per_action(job.expert)
     if isinstance(job, DqnJob):
-        return len(job.actions) * job.expert.k
+        return len(job.actions) * _per_action(job.expert)
     if isinstance(job, FeedbackJob):
         return sum(1 if a.reward is None else rollouts_of(a.reward) for a in job.attempts)
     return 1  # a simulated or rendered action
+
+
+def _per_action(choice: ExpertChoice) -> int:
+    """Rollouts the chosen expert runs per scored action (its registry names the setting), else 0."""
+    if choice.name not in experts.names():  # `outcome`: the caller's p, no rollouts
+        return 0
+    setting = experts.get(choice.name).rollouts
+    return 0 if setting is None else int(choice.option(setting))
 
 
 def priced(decoded: Decoded, limits: Limits) -> Decoded | ItemError:
