@@ -40,10 +40,22 @@ def test_a_small_request_is_served_between_the_chunks_of_a_large_one(server: Ser
 
 
 def test_an_item_at_the_outcome_limits_is_answered(http: httpx.Client) -> None:
-    crowd = [{"name": "GRAY BAR", "x": float(i), "y": 10.0, "size": 5.0} for i in range(32)]  # at the cap
+    cap = http.get("/limits").json()["max_objects_per_name"]
+    crowd = [{"name": "GRAY BAR", "x": float(i), "y": 10.0, "size": 5.0} for i in range(cap)]  # at the cap
     lines = "[GRAY BAR] is at [TOP] [10, 10] with size [5].\n" * 400
     completion = f"<scene_answer>\n{lines}</scene_answer>\n<action>[10, 10, 5]</action>"
     response = http.post("/reward", json={"outcome": {"objects": crowd, "p_success": 0.5},
                                           "completion": completion})
     assert response.status_code == 200, response.text[:300]
     assert 0.0 <= response.json()["score"] <= 4.0
+
+
+def test_an_official_tasks_outcome_posts_back_to_reward(http: httpx.Client) -> None:
+    # 00013:015 is PHYRE's most crowded official scene: 45 BLACK BALLs (counted in the answer itself)
+    outcome = http.post("/simulate", json={"task_id": "00013:015", "action": [0.5, 0.5, 0.5]})
+    assert outcome.status_code == 200, outcome.text[:300]
+    names = [obj["name"] for obj in outcome.json()["objects"]]
+    assert max(names.count(name) for name in set(names)) >= 45
+    response = http.post("/reward", json={"outcome": outcome.json(),
+                                          "completion": "<action>[0.5, 0.5, 0.5]</action>"})
+    assert response.status_code == 200, response.text[:300]

@@ -106,7 +106,7 @@ def test_former_500s_are_4xx_and_the_connection_stays_usable(http: httpx.Client)
 def test_caller_outcome_cost_is_bounded(http: httpx.Client) -> None:
     crowd = [{"name": "GRAY BAR", "x": float(i), "y": 1.0, "size": 2.0} for i in range(256)]
     error = _error(http.post("/reward", json={"outcome": {"objects": crowd}, "completion": ACTION}))
-    assert error["field"] == "outcome" and "at most 32" in error["message"]
+    assert error["field"] == "outcome" and "at most 64" in error["message"]  # docs/api.md: 64 of one name
 
 
 def test_paper_split_names(http: httpx.Client) -> None:

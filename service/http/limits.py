@@ -14,9 +14,9 @@ from typing import Any
 MAX_MAGNITUDE = 1e6
 MAX_ACTION_VALUES = 8  # an action is [x, y, r] (PHYRE) or [x, y] (Virtual Tools); more is an error
 MAX_OUTCOME_OBJECTS = 256
-# Claims are matched to same-named objects by a min-cost assignment (O(n^2 m)): PHYRE's busiest scene
-# has 9 bodies of one name; 32 leaves room without letting one item cost seconds.
-MAX_OBJECTS_PER_NAME = 32
+# Claims are matched to same-named objects by a min-cost assignment (O(n^2 m)): PHYRE's most crowded
+# official scene, 00013:015, has 45 BLACK BALLs; 64 leaves room without letting one item cost seconds.
+MAX_OBJECTS_PER_NAME = 64
 MAX_OUTCOME_EVENTS = 64
 
 # The MC and hybrid experts run K rollouts per action (~3 ms each): 4096 rollouts ~ 12 s of one core,
