@@ -162,6 +162,12 @@ class Settings(BaseSettings):
     ray_address: str = ""
     """The cluster of the "ray" backend: "local", "auto", "host:port", or "" for Ray's default (see
     docs/scale.md)."""
+    # An episode is its attempts' text and its last answer's small PNGs (~10 KB): 1,024 of them are ~10 MB
+    # and cover a GRPO step of 128 prompts x 8 rollouts played at once.
+    max_sessions: int = Field(1024, ge=1, le=1_000_000)
+    """Episodes the stateful protocols (OpenEnv `/ws` and HTTP, MCP `attempt`) keep open."""
+    session_idle_s: float = Field(600.0, gt=0, le=86_400)
+    """An episode with no call for this long is dropped (docs/openenv.md)."""
 
     @model_validator(mode="after")
     def _consistent(self) -> Settings:

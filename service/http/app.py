@@ -22,6 +22,7 @@ from service.http.limits import Limits
 from service.http.metrics import Metrics
 from service.http.middleware import DOCS_ASSETS, EdgeMiddleware, error_response
 from service.http.openapi import HAND_READ_MODELS, component_schemas
+from service.http.protocols import mount as mount_protocols
 from service.http.routes import ROUTERS
 from service.http.routes.common import FastJSONResponse
 from service.pool.pool import WorkerPool
@@ -128,7 +129,8 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         except Exception as exc:  # /readyz reports it; the server still answers
             runtime.load_error = f"loading envs failed: {type(exc).__name__}: {exc}"
             log.error(runtime.load_error)
-        yield
+        async with protocols():
+            yield
         log.info("shutting down: finishing accepted work")
         await asyncio.to_thread(pool.close, settings.graceful_timeout_s)
         decoder.close()
@@ -141,6 +143,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     )
     for router in ROUTERS:
         app.include_router(router)
+    protocols = mount_protocols(app, settings)  # OpenEnv at the root, MCP at /mcp
     _install_error_handlers(app)
     app.add_middleware(EdgeMiddleware, settings=settings, metrics=metrics)
 

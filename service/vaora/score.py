@@ -3,20 +3,16 @@
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Hashable, Sequence
-from typing import Any
+from collections.abc import Sequence
 
-from service.vaora.assign import min_cost_assignment
 from service.vaora.breakdown import (
     DUPLICATE,
     MATCHED,
+    MAX_VERDICTS,
+    NEUTRAL,
     NO_ACTION,
     NO_EVENT,
     NONEXISTENT,
-    OUT_OF_RANGE,
-    OVER_LIMIT,
-    REPEATED_SECTION,
-    UNPARSED,
     WRONG_DIRECTION,
     WRONG_TARGET,
     WRONG_TEMPLATE,
@@ -27,24 +23,26 @@ from service.vaora.breakdown import (
 from service.vaora.config import (
     CONTACT_NORM,
     DEFAULT_CONFIG,
-    GROUNDING_NORM,
     SCENE_VALUE_MAX,
     SCENE_VALUE_MIN,
+    STRICT_CONTACT_SCALE,
     RewardConfig,
 )
 from service.vaora.frozen import maker
-from service.vaora.grammar import CHAIN_SUBJECT, ROTATE, VERBS, CollisionClaim, PlacementClaim, SceneClaim
+from service.vaora.grammar import CHAIN_SUBJECT, ROTATE, VERBS, CollisionClaim, PlacementClaim
+from service.vaora.grounding import grounding_score, scene_score
 from service.vaora.labels import soft
 from service.vaora.parse import Line, Reasoning, parse
 from service.vaora.presets import DEFAULT_PRESET, get_preset
-from service.vaora.truth import TrueEvent, TrueObject, Truth, truth_of
+from service.vaora.rules import bad_lines, clamp, weighted
+from service.vaora.truth import TrueEvent, Truth, truth_of
 from sim.claims import BLOCK, COLLISION, ROTATION
 from sim.labels import WHOLE_SCENE
 from sim.outcome import Outcome, SimulationStatus
 
+__all__ = ["bad_lines", "gate", "grounding_score", "score", "score_reasoning"]
+
 _verdict = maker(Verdict)  # one per answer line: built through the slots (`service.vaora.frozen`)
-# What an earlier copy of an answer section reads as in the details (it is one bad line).
-_COPY_TEXT = "an earlier <{}> block (only the last one is read)"
 
 
 def score(
@@ -95,16 +93,18 @@ def score_reasoning(
     variant = get_preset(preset)
     truth = truth_of(outcome)
     copies = reasoning.extra_blocks
-    r_g, scene_verdicts = _grounding(reasoning.scene, truth, config, copies[0])
-    r_c, collision_verdicts = _collision(reasoning.collisions, truth, config, copies[1])
-    r_p, placement_verdicts = _placement(reasoning.placements, truth, config, copies[2])
+    strict = variant.strict
+    r_g, scene_verdicts = scene_score(reasoning.scene, truth.objects, truth.by_name, truth.copies, config, copies[0],
+                                     strict)
+    r_c, collision_verdicts = _collision(reasoning.collisions, truth, config, copies[1], strict)
+    r_p, placement_verdicts = _placement(reasoning.placements, truth, config, copies[2], strict)
     p = gate(reasoning, outcome, p)
     solved = outcome.status is SimulationStatus.SOLVED
-    gated, grounding = variant.combine(p, r_g, r_c, r_p, solved)
+    executed = reasoning.action_error is None and outcome.action is not None
+    gated, grounding = variant.combine(p, r_g, r_c, r_p, solved and executed)
     invalid = outcome.status is SimulationStatus.INVALID
     action_verdict = reasoning.action_error or ("invalid" if invalid else "ok")
-    details = Details(scene_verdicts, collision_verdicts, placement_verdicts, action_verdict,
-                      reasoning.truncated)
+    details = _details(scene_verdicts, collision_verdicts, placement_verdicts, action_verdict, reasoning.truncated)
     return RewardBreakdown(
         gated=gated, grounding=grounding, placement=r_p, collision=r_c, p_success=p,
         success=solved, format_ok=reasoning.format_ok, action=reasoning.action,
@@ -112,98 +112,38 @@ def score_reasoning(
     )
 
 
+def _details(scene: tuple[Verdict, ...], collision: tuple[Verdict, ...], placement: tuple[Verdict, ...],
+             action: str, truncated: bool) -> Details:
+    """The per-line details, each section's verdicts cut to the first MAX_VERDICTS (the rest counted)."""
+    if len(scene) <= MAX_VERDICTS and len(collision) <= MAX_VERDICTS and len(placement) <= MAX_VERDICTS:
+        return Details(scene, collision, placement, action, truncated)
+    sections = (scene, collision, placement)
+    n_bad = tuple(sum(v.reason not in NEUTRAL for v in verdicts) for verdicts in sections)
+    omitted = tuple(max(0, len(v) - MAX_VERDICTS) for v in sections)
+    return Details(scene[:MAX_VERDICTS], collision[:MAX_VERDICTS], placement[:MAX_VERDICTS], action, truncated,
+                   n_bad, omitted)  # type: ignore[arg-type]
+
+
 def gate(reasoning: Reasoning, outcome: Outcome, p: float | None) -> float:
     """The gate p of the visual-action rewards (paper eq. 6, Sec. 3.3): the expert's success probability.
 
     p = clamp(p, 0, 1); p = 0 when the action is missing, unparsable or out of range
-    (x, y in [0, 255], r in [2, 32]), when the simulator reported INVALID, or when p is unknown (None).
-    Range [0, 1].
+    (x, y in [0, 255], r in [2, 32]), when nothing was executed (`outcome.action` None) or the
+    simulator reported INVALID, or when p is unknown (None). Range [0, 1].
     """
-    if reasoning.action_error is not None or outcome.status is SimulationStatus.INVALID or p is None:
+    if (reasoning.action_error is not None or outcome.action is None or outcome.status is SimulationStatus.INVALID
+            or p is None):
         return 0.0
-    return _clamp(float(p)) if math.isfinite(p) else 0.0
-
-
-def bad_lines(
-    lines: Sequence[Line], limit: int | None, in_range: Callable[[Any], bool], key: Callable[[Any], Hashable],
-) -> list[str | None]:
-    """The section-independent bad-line rule: why each line is bad, or None when its section judges it.
-
-    In order: `over_limit` (the line's position is past the section's limit), `unparsed`,
-    `out_of_range` (a number outside what the section allows) and `duplicate` (its normalised
-    content, `key`, repeats an earlier line of the section). Every section scores through this.
-    """
-    seen: set[Hashable] = set()
-    reasons: list[str | None] = []
-    for k, line in enumerate(lines):
-        claim = line.claim
-        if limit is not None and k >= limit:
-            reasons.append(OVER_LIMIT)
-        elif claim is None:
-            reasons.append(UNPARSED)
-        elif not in_range(claim):
-            reasons.append(OUT_OF_RANGE)
-        else:
-            content = key(claim)
-            reasons.append(DUPLICATE if content in seen else None)
-            seen.add(content)
-    return reasons
-
-
-def _scene_in_range(c: SceneClaim) -> bool:
-    return (SCENE_VALUE_MIN <= c.x <= SCENE_VALUE_MAX and SCENE_VALUE_MIN <= c.y <= SCENE_VALUE_MAX
-            and SCENE_VALUE_MIN <= c.size <= SCENE_VALUE_MAX)
+    return clamp(float(p)) if math.isfinite(p) else 0.0
 
 
 def _point_in_range(c: CollisionClaim) -> bool:
     return SCENE_VALUE_MIN <= c.x <= SCENE_VALUE_MAX and SCENE_VALUE_MIN <= c.y <= SCENE_VALUE_MAX
 
 
-def _grounding(
-    lines: Sequence[Line[SceneClaim]], truth: Truth, config: RewardConfig = DEFAULT_CONFIG, copies: int = 0,
-) -> tuple[float, tuple[Verdict, ...]]:
-    """r_G (paper eq. 3): r_G = max(0, min(1, w_g * sum_i s_i) - w_g p_g * n_bad); range [0, 1].
-
-    s_i = 1/2 soft(label_i, scene_label(x, y))
-          + 1/2 max(0, 1 - ||(x_i - x, y_i - y, d_i - size)|| / (256 sqrt 3))
-    for a line matched to a scene object of its name, true values clipped into [0, 256]. Among
-    same-named objects the first k lines of the name (k = number of such objects) are assigned with
-    the least total (x, y, size) distance. Bad lines: the common ones (`bad_lines`: no line limit, a
-    number outside [0, 256], a repeated line), `nonexistent` (name not in the scene), `duplicate`
-    (more lines of a name than objects of it).
-    """
-    reasons = bad_lines(lines, None, _scene_in_range, lambda c: c)
-    verdicts: list[Verdict | None] = []
-    taken: dict[str, int] = {}  # eligible lines so far, per name
-    shared: dict[str, list[int]] = {}  # eligible lines of names that several objects share
-    for k, line in enumerate(lines):
-        claim, reason = line.claim, reasons[k]
-        columns = None if claim is None else truth.by_name.get(claim.name)
-        if reason is None and columns is None:
-            reason = NONEXISTENT
-        elif reason is None and taken.get(claim.name, 0) >= len(columns):  # type: ignore[union-attr, arg-type]
-            reason = DUPLICATE
-        if reason is not None:
-            verdicts.append(_verdict(line.index, line.text, reason, 0.0, None))
-            continue
-        taken[claim.name] = taken.get(claim.name, 0) + 1  # type: ignore[union-attr]
-        if len(columns) == 1:  # type: ignore[arg-type]
-            j = columns[0]  # type: ignore[index]
-            verdicts.append(_scene_verdict(line, truth.objects[j], j))
-        else:
-            shared.setdefault(claim.name, []).append(k)  # type: ignore[union-attr]
-            verdicts.append(None)
-    for name, rows in shared.items():
-        columns = truth.by_name[name]
-        distances = [[_scene_distance(lines[k].claim, truth.objects[j]) for j in columns]  # type: ignore[arg-type]
-                     for k in rows]
-        for row, col in enumerate(min_cost_assignment(distances)):
-            verdicts[rows[row]] = _scene_verdict(lines[rows[row]], truth.objects[columns[col]], columns[col])
-    return _weighted(verdicts, config.w_grounding, config.p_grounding, copies, "scene_answer")
-
-
 def _collision(
     lines: Sequence[Line[CollisionClaim]], truth: Truth, config: RewardConfig = DEFAULT_CONFIG, copies: int = 0,
+    strict: bool = False,
 ) -> tuple[float, tuple[Verdict, ...]]:
     """r_C (paper eq. 4): r_C = max(0, min(1, w_c * sum_i c_i) - w_c p_c * n_bad); range [0, 1].
 
@@ -216,6 +156,9 @@ def _collision(
     (target neither in the scene nor an event's), `no_event` (no event of that subject),
     `wrong_target`, `wrong_template` (the template is not true of the event), `wrong_direction`,
     `duplicate` (only an already matched event fits).
+    Strict: c_i = exp(-||point_i - point|| / STRICT_CONTACT_SCALE) and
+    r_C = max(0, min(1, sum_i c_i / n_events) - w_c p_c * n_bad), n_events = the events a line can
+    match, at most `max_collision_lines`.
     """
     reasons = bad_lines(lines, config.max_collision_lines, _point_in_range,
                         lambda c: (c.subject, c.target, c.kind, c.direction, c.rotation, c.x, c.y))
@@ -240,7 +183,8 @@ def _collision(
             fits = True
             if j not in used:
                 px, py = event.point
-                c = max(0.0, 1.0 - math.hypot(claim.x - px, claim.y - py) / CONTACT_NORM)  # type: ignore[union-attr]
+                distance = math.hypot(claim.x - px, claim.y - py)  # type: ignore[union-attr]
+                c = math.exp(-distance / STRICT_CONTACT_SCALE) if strict else max(0.0, 1.0 - distance / CONTACT_NORM)
                 if c > best_score:
                     best, best_score = j, c
         if best is not None:
@@ -260,11 +204,16 @@ def _collision(
         else:
             reason = WRONG_TARGET
         verdicts.append(_verdict(line.index, line.text, reason, 0.0, None))
-    return _weighted(verdicts, config.w_collision, config.p_collision, copies, "causal_actions_answer")
+    cost = config.w_collision * config.p_collision
+    if strict:
+        n = min(config.max_collision_lines, sum(1 for e in truth.events if e.templates))
+        return weighted(verdicts, 1.0 / n if n else 0.0, cost, copies, "causal_actions_answer")
+    return weighted(verdicts, config.w_collision, cost, copies, "causal_actions_answer")
 
 
 def _placement(
     lines: Sequence[Line[PlacementClaim]], truth: Truth, config: RewardConfig = DEFAULT_CONFIG, copies: int = 0,
+    strict: bool = False,
 ) -> tuple[float, tuple[Verdict, ...]]:
     """r_P (paper eq. 5): r_P = max(0, min(1, w_p * sum_i soft(label_i, true_i)) - w_p p_p * n_bad), in [0, 1].
 
@@ -288,43 +237,13 @@ def _placement(
         j = None if claim.reference == WHOLE_SCENE else truth.reference(claim.reference)  # type: ignore[union-attr]
         s = soft(claim.label, truth.placement_label(j))  # type: ignore[union-attr, arg-type]
         verdicts.append(_verdict(line.index, line.text, MATCHED, s, j))
-    r_p, out = _weighted(verdicts, config.w_placement, config.p_placement, copies, "placement_answer")
+    cost = config.w_placement * config.p_placement
+    if strict:
+        n = min(config.max_placement_lines, 1 + len(truth.by_name))
+        r_p, out = weighted(verdicts, 1.0 / n if n else 0.0, cost, copies, "placement_answer")
+    else:
+        r_p, out = weighted(verdicts, config.w_placement, cost, copies, "placement_answer")
     return (0.0 if truth.action is None else r_p), out
-
-
-def _weighted(
-    verdicts: Sequence[Verdict | None], weight: float, penalty: float, copies: int, section: str,
-) -> tuple[float, tuple[Verdict, ...]]:
-    """max(0, min(1, w * sum(matched scores)) - w * p * n_bad) and the verdicts.
-
-    The sum is capped at 1 before the penalties, so a bad line costs w * p even when the good lines
-    alone would pass 1. Each earlier copy of the section (`copies`) is one more bad line.
-    """
-    total, bad = 0.0, copies
-    for v in verdicts:
-        if v.reason == MATCHED:  # type: ignore[union-attr]
-            total += v.score  # type: ignore[union-attr]
-        else:
-            bad += 1
-    out = tuple(verdicts)
-    if copies:
-        out += (Verdict(-1, _COPY_TEXT.format(section), REPEATED_SECTION, 0.0, None),) * copies
-    return _clamp(min(1.0, weight * total) - weight * penalty * bad), out  # type: ignore[return-value]
-
-
-def _clamp(value: float) -> float:
-    return 0.0 if value <= 0.0 else (1.0 if value >= 1.0 else value)
-
-
-def _scene_verdict(line: Line[SceneClaim], obj: TrueObject, j: int) -> Verdict:
-    """A matched scene line: s = 1/2 soft(label, scene label) + 1/2 max(0, 1 - distance / (256 sqrt 3))."""
-    s = 0.5 * soft(line.claim.label, obj.label) + 0.5 * max(  # type: ignore[union-attr]
-        0.0, 1.0 - _scene_distance(line.claim, obj) / GROUNDING_NORM)  # type: ignore[arg-type]
-    return _verdict(line.index, line.text, MATCHED, s, j)
-
-
-def _scene_distance(claim: SceneClaim, obj: TrueObject) -> float:
-    return math.sqrt((claim.x - obj.x) ** 2 + (claim.y - obj.y) ** 2 + (claim.size - obj.size) ** 2)
 
 
 def _template(claim: CollisionClaim) -> str:

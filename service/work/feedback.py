@@ -33,6 +33,8 @@ def run_feedback(job: FeedbackJob) -> Done | ItemError:
         turns.append(scored)
         rollouts, hits = rollouts + scored.rollouts, hits + scored.cache_hits
     last = job.attempts[-1]
+    from sim.action_spaces import range_text
+
     value: dict[str, Any] = {"env": job.env, "task_id": job.task_id, "turn": len(job.attempts),
                              "reward": None, "episode": None}
     if last.reward is not None:
@@ -45,13 +47,17 @@ def run_feedback(job: FeedbackJob) -> Done | ItemError:
         unplayable = None
     if len(turns) == len(job.attempts):  # every attempt is a completion: the episode has a reward
         value["episode"] = episode_reward([t.breakdown for t in turns], job.discount, job.preset).to_dict()
+    value["action_space"] = space  # the space the latest attempt's action was read in
     if unplayable is not None:
-        value.update(text=f"Your <action> could not be used ({unplayable}); nothing was simulated.",
+        allowed = range_text(job.env, space) if unplayable == "out_of_range" else None
+        why = unplayable if not allowed else (
+            f"{unplayable}: outside the allowed range of the {space} action space ({allowed})")
+        value.update(text=f"Your <action> could not be used ({why}); nothing was simulated.",
                      frames=[], outcome=None, status=None)
         return Done(value, rollouts=rollouts, cache_hits=hits)
     replay = env.replay(job.task_id, action, space, tool)
-    said = feedback(replay)
-    outcome = outcome_value(replay.outcome)  # as /simulate answers it
+    said = feedback(replay, space)
+    outcome = outcome_value(replay.outcome, action, space)  # as /simulate answers it
     value.update(text=said.text, outcome=outcome, status=outcome["action_status"], frames=[
         {"name": key.name, "step": key.step, "png": base64.b64encode(key.png).decode("ascii")}
         for key in said.frames

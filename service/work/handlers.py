@@ -39,8 +39,9 @@ def _simulate(job: SimulateJob) -> Done:
     import sim
 
     env = sim.get(job.env)
-    outcome, hit = outcome_of(env, job.task_id, job.action, job.action_space or env.action_spaces[0], job.tool)
-    return Done(outcome_value(outcome), rollouts=0 if hit else 1, cache_hits=int(hit))
+    space = job.action_space or env.action_spaces[0]  # the default when none was given, said in the answer
+    outcome, hit = outcome_of(env, job.task_id, job.action, space, job.tool)
+    return Done(outcome_value(outcome, job.action, space), rollouts=0 if hit else 1, cache_hits=int(hit))
 
 
 def _render(job: RenderJob) -> Done:

@@ -55,10 +55,17 @@ def run_reward(job: RewardJob) -> Done | ItemError:
     return Done(reward_value(job, scored), rollouts=scored.rollouts, cache_hits=scored.cache_hits)
 
 
-def outcome_value(outcome: Any) -> dict[str, Any]:
-    """The `/simulate` answer of an outcome (also `/feedback`'s `outcome`): its JSON, `status` its action's."""
+def outcome_value(outcome: Any, action: Any = None, space: str | None = None) -> dict[str, Any]:
+    """The `/simulate` answer of an outcome (also `/feedback`'s `outcome`): its JSON, `status` its action's,
+    `action_space` the space `action` was read in and, for an out-of-range action, `action_space_hint`."""
+    from sim.action_spaces import other_space_hint
+
     value = outcome.to_dict()
     value["status"] = value["action_status"]
+    if space is not None:
+        value["action_space"] = space
+        if outcome.invalid_reason == "out_of_range":
+            value["action_space_hint"] = other_space_hint(outcome.env, space, action)
     return value
 
 
@@ -69,6 +76,7 @@ def reward_value(job: RewardJob, scored: Scored) -> dict[str, Any]:
     value["invalid_reason"] = scored.outcome.invalid_reason
     value["expert"] = job.expert.name
     value["expert_split"] = job.expert.split
+    value["action_space"] = "pixel"  # a completion's <action> is the prompt's [x, y, r] in image pixels
     return value
 
 
@@ -87,6 +95,7 @@ def score_job(job: RewardJob) -> Scored | ItemError:
     """Parse (once per chunk), simulate or take the caller's outcome, ask the chosen expert for p, score."""
     import sim
     from service.vaora import parse, score_reasoning
+    from service.vaora.executed import executed_outcome
     from sim.events import build_outcome
     from sim.outcome import SimulationStatus
 
@@ -101,6 +110,8 @@ def score_job(job: RewardJob) -> Scored | ItemError:
         else:
             outcome, hit = outcome_of(env, job.task_id, reasoning.action, COMPLETION_SPACE, job.tool)
             rollouts, hits = int(not hit), int(hit)
+    else:  # the caller's outcome counts only for the completion's own action
+        outcome = executed_outcome(reasoning, outcome)
     choice = job.expert
     kind = None if choice.name == OUTCOME else experts.get(choice.name)
     if kind is None:
