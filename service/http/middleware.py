@@ -65,7 +65,7 @@ def _host_name(headers: dict[bytes, bytes]) -> str:
     return host.rsplit(":", 1)[0] if host.count(":") == 1 else host
 
 
-def bearer_ok(headers: dict[bytes, bytes], keys: tuple[bytes, ...]) -> bool:
+def _bearer_ok(headers: dict[bytes, bytes], keys: tuple[bytes, ...]) -> bool:
     """Constant-time check of `Authorization: Bearer <key>` against every key (no early exit)."""
     scheme, _, token = headers.get(b"authorization", b"").partition(b" ")
     token = token.strip() if scheme.lower() == b"bearer" else b""
@@ -194,7 +194,7 @@ class EdgeMiddleware:
                               f"(VAORA_ALLOWED_HOSTS: {', '.join(self.hosts)})")
         path = scope.get("path", "")
         if self.keys and not any(path == p or path.startswith(p + "/") for p in OPEN_PATHS):
-            if not bearer_ok(headers, self.keys):
+            if not _bearer_ok(headers, self.keys):
                 return _auth_refusal(headers)
         if scope.get("method") == "POST" and not _is_json(_media_type(headers)):
             given = _media_type(headers) or "none"
