@@ -120,6 +120,14 @@ class Settings(BaseSettings):
     else any)."""
     header_timeout_s: float = Field(10.0, gt=0)
     """A request's headers must arrive within this (slow clients are dropped)."""
+    max_header_bytes: int = Field(64 * 1024, ge=1024)
+    """A request line and headers past this many bytes get 431 (the connection closes)."""
+    max_rollouts_per_request: int = Field(8192, ge=1)
+    """Rollouts one request may cost (1 per simulated item, 1 + K per Monte-Carlo or hybrid item); past
+    it 413 before anything is queued."""
+    readyz_detail: bool = False
+    """With no API key set, `/readyz` shows worker PIDs and error text (debugging); with a key set they
+    are shown to a caller with a valid key only."""
     body_timeout_s: float = Field(60.0, gt=0)
     """A request's body must arrive within this (408 past it)."""
     decoder_processes: int = Field(1, ge=0, le=16)

@@ -31,6 +31,7 @@ def faulty(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Server]:
         VAORA_CHUNK_ITEMS="8",
         VAORA_LOG_LEVEL="INFO",
         VAORA_EXPERT="dqn",
+        VAORA_READYZ_DETAIL="1",  # these tests find worker PIDs in /readyz
     )
     _URL[:] = [srv.url]
     yield srv
@@ -157,7 +158,8 @@ def _statuses_until(server: Server, thread: threading.Thread, seconds: float) ->
         body = server.readyz()
         seen.add(body["status"])
         if body["status"] == "degraded":
-            assert any(w["stuck"] for w in body["workers"]) and body["reasons"]
+            # a stuck worker, or its replacement still preloading: either way a reason says so
+            assert (any(w["stuck"] for w in body["workers"]) or not body["checks"]["pool"]) and body["reasons"]
         time.sleep(0.05)
     return seen
 

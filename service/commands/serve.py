@@ -98,7 +98,7 @@ def run(args: argparse.Namespace) -> int:
         access_log=False,
         timeout_graceful_shutdown=int(settings.graceful_timeout_s) or None,
         log_level=settings.log_level.lower(),
-        http=protocol_with_deadline(settings.header_timeout_s),
+        http=protocol_with_deadline(settings.header_timeout_s, settings.max_header_bytes),
     )
     return 0
 

@@ -14,14 +14,17 @@ from typing import Any
 MAX_MAGNITUDE = 1e6
 MAX_ACTION_VALUES = 8  # an action is [x, y, r] (PHYRE) or [x, y] (Virtual Tools); more is an error
 MAX_OUTCOME_OBJECTS = 256
-# Claims are matched to same-named objects by a min-cost assignment (O(n^2 m)): PHYRE's busiest scene
-# has 9 bodies of one name; 32 leaves room without letting one item cost seconds.
-MAX_OBJECTS_PER_NAME = 32
+# Claims are matched to same-named objects by a min-cost assignment (O(n^2 m)): PHYRE's most crowded
+# official scene, 00013:015, has 45 BLACK BALLs; 64 leaves room without letting one item cost seconds.
+MAX_OBJECTS_PER_NAME = 64
 MAX_OUTCOME_EVENTS = 64
 
 # The MC and hybrid experts run K rollouts per action (~3 ms each): 4096 rollouts ~ 12 s of one core,
 # inside the default 30 s item deadline.
 MAX_MC_ROLLOUTS = 4096
+# Every request is priced in rollouts (service.http.edge.cost): a GRPO step of 4,096 completions with the
+# learned expert is 4,096; twice that is ~25 s of one core at ~3 ms per rollout.
+MAX_ROLLOUTS_PER_REQUEST = 8192
 
 
 @dataclass(frozen=True, slots=True)
@@ -42,6 +45,7 @@ class Limits:
     mc_sigma: float
     hybrid_k: int
     hybrid_prior: float
+    max_rollouts_per_request: int = MAX_ROLLOUTS_PER_REQUEST
     max_mc_rollouts: int = MAX_MC_ROLLOUTS
     max_action_values: int = MAX_ACTION_VALUES
     max_outcome_objects: int = MAX_OUTCOME_OBJECTS
