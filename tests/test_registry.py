@@ -64,7 +64,7 @@ def test_a_toy_expert_and_env_added_by_one_line_each_reach_every_reader() -> Non
     # The toy expert covers phyre only: a toyenv item naming no expert is gated by the simulator.
     assert out["toyenv"][0] == "sim" and out["toyenv"][1] and len(out["toyenv"][2]) == 3
     assert out["simulate"] in ("SOLVED", "NOT_SOLVED", "INVALID")
-    assert out["limits"] == ["a constant p", ["phyre", "toyenv", "vtools"]]
+    assert out["limits"] == ["a constant p", ["phyre", "vtools", "craft", "toyenv"]]  # registration order
     assert "{dqn,mc,hybrid,sim,none,toy}" in out["help"]
 
 

@@ -180,7 +180,7 @@ def test_health_schema_and_metadata_follow_openenv(http: httpx.Client) -> None:
 @pytest.fixture(scope="module")
 def small(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Server]:
     srv = start_server(tmp_path_factory.mktemp("small"), VAORA_WORKERS="1", VAORA_ENVS="phyre",
-                       VAORA_MAX_SESSIONS="1", VAORA_SESSION_IDLE_S="3")
+                       VAORA_MAX_SESSIONS="1", VAORA_SESSION_IDLE_S="3", VAORA_READYZ_DETAIL="1")
     yield srv
     srv.stop()
 
@@ -188,7 +188,10 @@ def small(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Server]:
 def test_the_session_limit_is_a_typed_retryable_error(small: Server) -> None:
     first, second = Socket(small), Socket(small)
     try:
-        assert first.ask("reset", {"task_id": TASK})["type"] == "observation"
+        # The one slot may still hold another test's episode for VAORA_SESSION_IDLE_S (3 s): wait for it.
+        deadline = time.monotonic() + 60
+        while (reply := first.ask("reset", {"task_id": TASK}))["type"] != "observation":
+            assert reply["data"]["code"] == "CAPACITY_REACHED" and time.monotonic() < deadline, reply
         full = second.ask("reset", {"task_id": TASK})
         assert full["data"]["code"] == "CAPACITY_REACHED" and full["data"]["retryable"]
         assert "VAORA_MAX_SESSIONS" in full["data"]["message"]
@@ -205,7 +208,9 @@ def test_the_session_limit_is_a_typed_retryable_error(small: Server) -> None:
 def test_an_idle_episode_is_reaped(small: Server) -> None:
     idle, probe = Socket(small), Socket(small)
     try:
-        idle.ask("reset", {"task_id": TASK})
+        deadline = time.monotonic() + 60  # another test's episode may hold the one slot for up to 3 s
+        while (reply := idle.ask("reset", {"task_id": TASK}))["type"] != "observation":
+            assert reply["data"]["code"] == "CAPACITY_REACHED" and time.monotonic() < deadline, reply
         assert probe.ask("reset", {"task_id": TASK})["data"]["code"] == "CAPACITY_REACHED"
         deadline = time.monotonic() + 60  # VAORA_SESSION_IDLE_S=3: the idle episode's slot frees itself
         while (reply := probe.ask("reset", {"task_id": TASK}))["type"] != "observation":
@@ -221,7 +226,9 @@ def test_an_idle_episode_is_reaped(small: Server) -> None:
 def test_an_episode_survives_its_worker_dying(small: Server) -> None:
     sock = Socket(small)
     try:
-        sock.ask("reset", {"task_id": TASK, "expert": "sim"})
+        deadline = time.monotonic() + 60  # another test's episode may hold the one slot for up to 3 s
+        while (reply := sock.ask("reset", {"task_id": TASK, "expert": "sim"}))["type"] != "observation":
+            assert reply["data"]["code"] == "CAPACITY_REACHED" and time.monotonic() < deadline, reply
         sock.ask("step", {"completion": WRONG})
         (worker,) = httpx.get(small.url + "/readyz", timeout=10).json()["workers"]
         os.kill(worker["pid"], signal.SIGKILL)
