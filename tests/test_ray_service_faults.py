@@ -40,6 +40,7 @@ def faulty(cluster, tmp_path_factory: pytest.TempPathFactory) -> Iterator[Server
         VAORA_CHUNK_ITEMS="8",
         VAORA_LOG_LEVEL="INFO",
         VAORA_EXPERT="dqn",
+        VAORA_READYZ_DETAIL="1",  # the fault tests read the workers' PIDs from /readyz
     )
     test_service_pool._URL[:] = [srv.url]
     yield srv

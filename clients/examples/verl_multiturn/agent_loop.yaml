@@ -6,7 +6,7 @@
   max_attempts: 2              # K: attempts per episode (1..16); 1 is the single-turn reward exactly
   expert: dqn                  # dqn | mc | sim | none
   expert_split: cross1         # the shipped expert of the split you train on (default full)
-  reward: vaora                # vaora | vaora-rg-rp | vaora-rg-rc | vaora-rg | eg | binary
+  reward: vaora                # vaora | vaora-rg-rp | vaora-rg-rc | vaora-rg | eg | binary | vaora-strict
   discount: 0.8                # the episode reward's factor per extra attempt
   on_error: raise              # raise (an outage stops training) | zero
   timeout_s: 120
