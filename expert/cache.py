@@ -25,6 +25,13 @@ from sim.phyre.actions import map_normalized
 from sim.phyre.rollout import run, run_many
 from sim.phyre.tasks import all_task_ids
 
+
+def save_shard(path: Path, arrays: dict[str, np.ndarray], engine: str) -> None:
+    """Write one shard's arrays and the engine that made them, atomically (a reader never sees half)."""
+    tmp = path.with_suffix(f".{os.getpid()}.tmp.npz")
+    np.savez(tmp, **arrays, engine=np.array(engine))
+    os.replace(tmp, path)
+
 ACTION_SET_SEED = 0  # seed of the shared action set (like PHYRE's cache, one fixed set for all tasks)
 ACTION_SET_SIZE = 10_000  # PHYRE's eval ranks 10,000 cached actions (`agents/neural_agent.py` rank_size)
 ACTIONS_PER_BLOCK = 128  # columns per shard

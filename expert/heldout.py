@@ -22,7 +22,6 @@ anything that alters the sets and VERSION must change with it.
 
 from __future__ import annotations
 
-import os
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 from functools import cache
@@ -30,7 +29,7 @@ from pathlib import Path
 
 import numpy as np
 
-from expert.cache import INVALID, SOLVED, statuses_of
+from expert.cache import INVALID, SOLVED, save_shard, statuses_of
 from expert.engine import check_same, engine_tag
 from expert.validity import valid_mask
 from sim.phyre.tasks import all_task_ids, load_scene, split_task_ids
@@ -161,9 +160,7 @@ def build(name: str, out_dir: Path = DEFAULT_DIR, jobs: int = 1, max_tasks: int 
     with ProcessPoolExecutor(max_workers=max(1, jobs)) as pool:
         futures = [(pool.submit(_simulate, name, c), p) for c, p in todo]
         for future, path in futures:
-            tmp = path.with_suffix(f".{os.getpid()}.tmp.npz")
-            np.savez(tmp, **future.result(), engine=np.array(engine_tag()))
-            os.replace(tmp, path)
+            save_shard(path, future.result(), engine_tag())
     data = [np.load(p) for p in paths]
     for d, p in zip(data, paths, strict=True):  # outcomes of another engine build are not these sets
         check_same(str(d["engine"]), str(p))

@@ -13,7 +13,6 @@ reweighted; which action is simulated never depends on its own outcome.
 
 from __future__ import annotations
 
-import os
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from dataclasses import dataclass
 from pathlib import Path
@@ -21,7 +20,8 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
-from expert.cache import DEFAULT_CACHE_DIR, SOLVED, TASKS_PER_SHARD, UNKNOWN, claim, load, same_engine, statuses_of
+from expert.cache import (DEFAULT_CACHE_DIR, SOLVED, TASKS_PER_SHARD, UNKNOWN, claim, load, same_engine, save_shard,
+                          statuses_of)
 from expert.engine import engine_tag
 from sim.phyre.tasks import all_task_ids
 
@@ -107,10 +107,7 @@ def build(cache_dir: Path = DEFAULT_CACHE_DIR, per_task: int = 64, jobs: int = 1
             done, _ = wait(running, return_when=FIRST_COMPLETED)
             for fut in done:
                 b = running.pop(fut)
-                path = shard_path(cache_dir, round_, b)
-                tmp = path.with_suffix(f".{os.getpid()}.tmp.npz")
-                np.savez(tmp, **fut.result(), engine=np.array(tag))
-                os.replace(tmp, path)
+                save_shard(shard_path(cache_dir, round_, b), fut.result(), tag)
                 written += 1
                 bar.update(1)
     bar.close()

@@ -12,7 +12,6 @@ reweighted. Which actions get simulated never depends on their own outcome.
 
 from __future__ import annotations
 
-import os
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from pathlib import Path
 
@@ -20,7 +19,7 @@ import numpy as np
 import torch
 from tqdm import tqdm
 
-from expert.cache import DEFAULT_CACHE_DIR, TASKS_PER_SHARD, action_set, claim, simulate_block
+from expert.cache import DEFAULT_CACHE_DIR, TASKS_PER_SHARD, action_set, claim, save_shard, simulate_block
 from expert.engine import engine_tag
 from expert.validity import valid_mask
 from sim.phyre.tasks import all_task_ids, load_scene
@@ -108,10 +107,7 @@ def build(weights: Path, cache_dir: Path = DEFAULT_CACHE_DIR, per_task: int = 32
             done, _ = wait(running, return_when=FIRST_COMPLETED)
             for fut in done:
                 b = running.pop(fut)
-                path = shard_path(cache_dir, round_, b)
-                tmp = path.with_suffix(f".{os.getpid()}.tmp.npz")
-                np.savez(tmp, **fut.result(), engine=np.array(tag))
-                os.replace(tmp, path)
+                save_shard(shard_path(cache_dir, round_, b), fut.result(), tag)
                 written += 1
                 bar.update(1)
     bar.close()
