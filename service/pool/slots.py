@@ -125,7 +125,8 @@ class Supervisor:
                 slot.deadline = time.monotonic() + self._config.item_timeout_s
             try:
                 conn.send([payload for _, _, payload in chunk])
-            except OSError:  # dead before it started this chunk: nothing ran, so nothing fails
+            except (EOFError, OSError):  # dead before it started this chunk: nothing ran, so nothing fails
+                # (a pipe to a dead process raises OSError; a Ray actor found dead only now, EOFError)
                 self._requeue(chunk)
                 self._note_idle_death(slot)
                 return
