@@ -114,7 +114,7 @@ test-protocols: install $(OPENENV_STAMP) $(VERIFIERS_STAMP)
 # each mutant is a small change the tests must notice. Long (tens of minutes on 2 cores): not in CI.
 # The score and every survivor's reason are in benchmarks/mutation.md.
 mutation: install
-	$(BIN)/mutmut run || true
+	$(BIN)/mutmut run --max-children 1 || true
 	$(BIN)/python benchmarks/mutation_summary.py
 
 $(PY310_STAMP): clients/pyproject.toml

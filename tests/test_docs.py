@@ -9,12 +9,15 @@ parse. The one placeholder is the server address: `127.0.0.1:8000`, `localhost:8
 `reward-host:8000` become the test server's. The scratch folder sees the checkout's `tests/` (a link),
 so a snippet reads the repository's own example data by the path a reader in the checkout types. A block that cannot run here (a trainer launch, Docker,
 `make serve`) carries `<!-- skip: next "why" -->` just above it; the trainer configs among those are
-loaded by verl's and TRL's own config classes in tests/test_client_integrations.py.
+loaded by verl's and TRL's own config classes in tests/test_client_integrations.py. A `text` block that a
+paragraph of only "prints" introduces is what the `python` block before it prints: its lines must be the
+first lines that block wrote to stdout.
 """
 
 from __future__ import annotations
 
 import contextlib
+import io
 import os
 import re
 import signal
@@ -27,7 +30,7 @@ from pathlib import Path
 import pytest
 
 sybil = pytest.importorskip("sybil", reason="the docs runner is in the dev extras: pip install -e '.[dev]'")
-from sybil import Example, Sybil
+from sybil import Document, Example, Region, Sybil
 from sybil.parsers.markdown import CodeBlockParser, SkipParser
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -41,6 +44,8 @@ SHELL_TIMEOUT_S = 120  # a `vaora-client dataset` of a few tasks, or a few curl 
 ADDRESS = re.compile(r"(?:reward-host|localhost|127\.0\.0\.1):8000")
 # Prepended to every shell block: curl exits non-zero on an HTTP error (a 404 or 422 is a broken snippet).
 SHELL_PRELUDE = 'curl() { command curl --fail-with-body --silent --show-error "$@"; }\n'
+# A `text` block right after a paragraph that is only "prints": the output the block before it shows.
+PRINTS = re.compile(r"\n\nprints\n\n```text\n(.*?)```", re.S)
 
 
 @dataclass
@@ -80,8 +85,37 @@ def _python(example: Example) -> None:
     # Blank lines first, so a traceback names the line of the Markdown file.
     source = "\n" * (example.line) + ctx.localize(example.parsed)
     code = compile(source, str(example.path), "exec")
-    with _inside(ctx):
+    out = io.StringIO()
+    with _inside(ctx), contextlib.redirect_stdout(_Tee(out, sys.stdout)):
         exec(code, example.namespace)
+    example.namespace["__printed__"] = out.getvalue()
+
+
+class _Tee(io.TextIOBase):
+    """Writes to both streams: a snippet's output is kept for a `prints` block and still shown."""
+
+    def __init__(self, *streams: io.TextIOBase) -> None:
+        self.streams = streams
+
+    def write(self, text: str) -> int:
+        for stream in self.streams:
+            stream.write(text)
+        return len(text)
+
+
+def _printed(example: Example) -> None:
+    """The `prints` block's lines are the first lines the previous `python` block printed."""
+    shown = example.parsed.rstrip("\n").splitlines()
+    printed = example.namespace.pop("__printed__", "").rstrip("\n").splitlines()
+    assert printed[: len(shown)] == shown, (
+        f"{example.path}:{example.line}: the document shows\n" + "\n".join(shown) + "\nbut the block before it "
+        "printed\n" + "\n".join(printed))
+
+
+def _prints_blocks(document: Document) -> Iterator[Region]:
+    """A Region for each `prints` text block (other text blocks are prose, not checked)."""
+    for m in PRINTS.finditer(document.text):
+        yield Region(m.start(1), m.end(), m.group(1), _printed)
 
 
 def _shell(example: Example) -> None:
@@ -124,6 +158,7 @@ PARSER = Sybil(
         SkipParser(),
         CodeBlockParser("python", _python),
         CodeBlockParser("yaml", _yaml),
+        _prints_blocks,
         *(CodeBlockParser(language, _shell) for language in ("bash", "sh", "shell")),
     ]
 )
