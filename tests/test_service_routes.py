@@ -7,6 +7,7 @@ import pytest
 
 from service.vaora import score
 from sim.outcome import Outcome
+from conftest import TEST_SETTINGS
 
 TASK = "00000:000"
 GOOD = (
@@ -277,3 +278,37 @@ def test_limits_name_the_limit(http: httpx.Client) -> None:
     assert response.status_code == 413 and "VAORA_MAX_BATCH_ITEMS" in response.json()["error"]["message"]
     assert http.get("/nowhere").status_code == 404
     assert http.delete("/reward").status_code == 405
+
+
+def _metric(text: str, name: str) -> float:
+    """The value of an unlabelled metric in the Prometheus exposition text (0 before its first count)."""
+    for line in text.splitlines():
+        if line.startswith(name + " "):
+            return float(line.split()[1])
+    return 0.0
+
+
+def test_a_repeated_action_is_served_from_the_outcome_cache_and_counted(http: httpx.Client) -> None:
+    """A re-sent action is the cached outcome, counted as a hit and not as a rollout (docs/api.md "Outcome cache").
+
+    Each worker caches what it simulated; a request goes to either worker, so of the repeats at most one
+    per other worker is simulated again. Identical items of one batch share one run before any worker
+    sees them, so the repeats are separate requests. The action is one no other test sends.
+    """
+    workers = int(TEST_SETTINGS["VAORA_WORKERS"])
+    item = {"task_id": "00001:003", "action": [0.3141, 0.2718, 0.1618]}
+
+    def counts() -> tuple[float, float]:
+        text = http.get("/metrics").text
+        return _metric(text, "vaora_rollouts_total"), _metric(text, "vaora_outcome_cache_hits_total")
+
+    rollouts0, hits0 = counts()
+    first = _sim(http, {"items": [item] * 4}).json()["results"]
+    rollouts1, hits1 = counts()
+    assert first == [first[0]] * 4 and first[0]["status"] in ("SOLVED", "NOT_SOLVED")
+    assert (rollouts1 - rollouts0, hits1 - hits0) == (1, 0)  # one run for the batch's four copies
+    repeats = 4
+    assert all(_sim(http, item).json() == first[0] for _ in range(repeats))
+    rollouts2, hits2 = counts()
+    assert rollouts2 - rollouts1 <= workers - 1 and hits2 - hits1 >= repeats - (workers - 1)
+    assert (rollouts2 - rollouts1) + (hits2 - hits1) == repeats
