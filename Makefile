@@ -113,8 +113,14 @@ test-protocols: install $(OPENENV_STAMP) $(VERIFIERS_STAMP)
 # Mutation testing of the reward's pure code and the claims (mutmut; [tool.mutmut] in pyproject.toml):
 # each mutant is a small change the tests must notice. Long (tens of minutes on 2 cores): not in CI.
 # The score and every survivor's reason are in benchmarks/mutation.md.
+# mutmut runs the tests in a copy of the checkout (mutants/), so the reference data the tests read beside
+# the checkout is named by its settings (their defaults: shared/ beside the checkout).
+MUTATION_DATA := VAORA_PHYRE_DEV=$${VAORA_PHYRE_DEV:-$(CURDIR)/../shared/reference/phyre_dev.jsonl} \
+	VAORA_VTOOLS_DEV=$${VAORA_VTOOLS_DEV:-$(CURDIR)/../shared/reference/vtools_dev.jsonl} \
+	VAORA_PAPER_TEX=$${VAORA_PAPER_TEX:-$(CURDIR)/../shared/paper/vaora-paper.tex}
+
 mutation: install
-	$(BIN)/mutmut run --max-children 1 || true
+	$(MUTATION_DATA) $(BIN)/mutmut run --max-children 1 $(MUTANTS) || true
 	$(BIN)/python benchmarks/mutation_summary.py
 
 $(PY310_STAMP): clients/pyproject.toml

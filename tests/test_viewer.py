@@ -367,3 +367,33 @@ def test_a_bad_action_is_named_and_kept(page: Any, server: Any) -> None:
     assert "action: give three numbers" in find(a, ".error").text
     assert field.get_attribute("value") == "[10, 20]"
     assert find_all(a, "dd.status") == []  # nothing was run
+
+
+def test_the_virtual_tools_tool_picker_runs_the_chosen_tool(page: Any, server: Any, http: httpx.Client) -> None:
+    """A Virtual Tools task shows a tool choice (the level's three tools); the run uses the chosen one.
+
+    At [60, 60] of level Basic the square (obj2) falls onto the black bar and the trapezoid (obj1) onto
+    the green ball, so the first collision the page shows names the tool that was run.
+    """
+    from selenium.webdriver.support.ui import Select
+
+    open_viewer(page, server, "env=vtools")
+    load_task(page, "Basic")
+    a = pane(page)
+    picker = find(a, ".tool")
+    assert find(a, ".tool-label").is_displayed()
+    config = http.get("/viewer/config.json").json()
+    assert [o.get_attribute("value") for o in Select(picker).options] == config["tools"]["vtools"]
+    targets = {}
+    for tool in ("obj2", "obj1"):
+        outcome = http.post("/simulate", json={"env": "vtools", "task_id": "Basic", "action": [60, 60],
+                                               "action_space": "pixel", "tool": tool}).json()
+        targets[tool] = next(e for e in outcome["events"] if e["subject"] == "ACTION")["target"]
+        Select(picker).select_by_value(tool)
+        set_text(page, find(a, ".action"), "[60, 60]")
+        find(a, ".run").click()
+        wait(page, lambda d: idle(a) and f"→ {targets[tool]}" in find(a, "dd.first-collision").text,
+             f"the first collision of {tool}: {targets[tool]}")
+        assert find(a, "dd.status").text == outcome["status"]
+        assert f"a.tool={tool}" in page.current_url  # the permalink keeps the choice
+    assert targets == {"obj2": "BLACK BAR", "obj1": "GREEN BALL"}  # so the page showed each tool's own run
