@@ -8,12 +8,16 @@ gives a different number (`make mutation`, benchmarks/mutation.md).
 from __future__ import annotations
 
 
+import math
+from dataclasses import replace
+
 import pytest
 
-from service.vaora import SECTIONS, parse, parse_action
+from service.vaora import SECTIONS, GatedReward, GroundingReward, RewardConfig, VaoraReward, parse, parse_action, score
+from service.vaora.breakdown import Details, RewardBreakdown, Verdict
 from service.vaora.executed import CENTRE_TOLERANCE, RADIUS_TOLERANCE, executed_outcome, same_action
 from service.vaora.grounding import grounding_score
-from service.vaora.truth import TrueObject, index_objects
+from service.vaora.truth import TrueObject, Truth, clip, index_objects, norm_name, on_screen, read_truth
 from sim.outcome import Action, Event, Outcome, Placement, SceneObject, SimulationStatus
 
 BALL = SceneObject(name="GREEN BALL", x=100.0, y=100.0, size=20.0, bbox=(90.0, 90.0, 110.0, 110.0),
@@ -126,3 +130,142 @@ def test_a_coincident_copy_is_matched_by_the_repeated_line() -> None:
     r_g, verdicts = grounding_score(lines, objects)
     assert [(v.reason, v.match) for v in verdicts] == [("matched", 0), ("coincident", 1)]
     assert r_g == pytest.approx(0.2)  # the copy neither scores nor costs
+
+
+# ---- the JSON form (docs/reward.md "to_dict() always has the same keys") ---------------------------------
+
+def test_the_json_form_has_the_documented_keys_and_values() -> None:
+    matched = Verdict(2, "[GREEN BALL] is at ...", "matched", 0.5, 3)
+    bad = Verdict(0, "junk", "unparsed", 0.0, None)
+    assert matched.to_dict() == {"index": 2, "text": "[GREEN BALL] is at ...", "reason": "matched", "score": 0.5,
+                                 "match": 3}
+    details = Details((matched, bad), (bad,), (), "ok", False)
+    assert details.to_dict() == {
+        "scene": [matched.to_dict(), bad.to_dict()], "collision": [bad.to_dict()], "placement": [],
+        "action": "ok", "truncated": False, "n_bad": {"scene": 1, "collision": 1, "placement": 0},
+        "omitted": {"scene": 0, "collision": 0, "placement": 0},
+    }
+    # A breakdown cut to the first verdicts still counts every bad line (n_bad given) and the omitted ones.
+    cut = Details((bad,), (), (), "missing", True, (300, 0, 2), (299, 0, 0))
+    assert cut.to_dict()["n_bad"] == {"scene": 300, "collision": 0, "placement": 2}
+    assert cut.to_dict()["omitted"] == {"scene": 299, "collision": 0, "placement": 0}
+    b = RewardBreakdown(gated=1.5, grounding=0.25, placement=0.5, collision=0.0, p_success=1.0, success=True,
+                        format_ok=True, action=(51.0, 39.0, 23.0), score=1.75, details=details)
+    assert b.to_dict()["action"] == [51.0, 39.0, 23.0]
+    assert replace(b, action=None).to_dict()["action"] is None
+
+
+# ---- scene lines: a matched verdict names its line (grounding._scene_verdict) ----------------------------
+
+@pytest.mark.parametrize("preset", ["vaora", "vaora-strict"])
+def test_a_matched_scene_verdict_keeps_its_lines_index_and_text(preset: str) -> None:
+    outcome = Outcome(env="phyre", objects=(BALL, replace(BALL, name="BLUE BALL", x=200.0,
+                                                          bbox=(190.0, 90.0, 210.0, 110.0), label="RIGHT"),
+                                            replace(BALL, name="BLUE BALL", x=20.0, bbox=(10.0, 90.0, 30.0, 110.0),
+                                                    label="LEFT")))
+    lines = ["junk", "[GREEN BALL] is at [CENTER] [100, 100] with size [20]",
+             "[BLUE BALL] is at [RIGHT] [200, 100] with size [20]"]
+    b = score(_scene("\n".join(lines)), outcome, None, preset=preset)
+    assert [(v.index, v.text, v.reason) for v in b.details.scene] == [
+        (0, "junk", "unparsed"), (1, lines[1], "matched"), (2, lines[2], "matched")]
+    assert [v.match for v in b.details.scene] == [None, 0, 1]  # the blue ball at x = 200, not at 20
+
+
+# ---- causal lines: the contact point must lie in [0, 256]^2, edges included (score._point_in_range) --------
+
+@pytest.mark.parametrize("x, y, in_range", [
+    (0, 0, True), (256, 256, True), (0, 256, True), (-1, 90, False), (100, -1, False), (257, 90, False),
+    (100, 257, False),
+])
+def test_a_causal_point_outside_the_picture_is_a_bad_line(x: float, y: float, in_range: bool) -> None:
+    line = f"The [RED BALL] should [HIT] the [GREEN BALL] at [{x}, {y}] to push it towards [DOWN]."
+    completion = f"<causal_actions_answer>\n{line}\n</causal_actions_answer>\n<action>[50, 40, 10]</action>"
+    b = score(completion, _ran(Action(50, 40, 10), SimulationStatus.NOT_SOLVED), 1.0)
+    (verdict,) = b.details.collision
+    assert (verdict.reason != "out_of_range") is in_range, verdict
+
+
+# ---- trainer rewards: one component each, equal only to the same component with the same config ----------
+
+def test_trainer_rewards_of_different_components_are_different() -> None:
+    assert VaoraReward() == VaoraReward() and hash(VaoraReward()) == hash(VaoraReward())
+    assert VaoraReward() != GatedReward() and GatedReward() != GroundingReward()
+    assert VaoraReward() != VaoraReward(RewardConfig(w_grounding=0.5))
+
+
+# ---- the truth of a caller's outcome (service/vaora/truth.py) ---------------------------------------------
+
+@pytest.mark.parametrize("name, normal", [
+    ("green ball", "GREEN BALL"), ("green-ball", "GREEN BALL"), ("green_ball", "GREEN BALL"),
+    ("green  ball", "GREEN BALL"), (" green ball", "GREEN BALL"), ("green ball ", "GREEN BALL"),
+    ("dark-green_ball", "DARK GREEN BALL"), ("GREEN BALL", "GREEN BALL"),
+])
+def test_a_name_is_upper_case_words_joined_by_one_space(name: str, normal: str) -> None:
+    assert norm_name(name) == normal
+
+
+@pytest.mark.parametrize("bbox, shown", [
+    ((-20.0, 10.0, 0.0, 20.0), True), ((10.0, -20.0, 20.0, 0.0), True),  # touching the left, the top edge
+    ((256.0, 10.0, 270.0, 20.0), True), ((10.0, 256.0, 20.0, 270.0), True),  # touching the right, the bottom
+    ((-20.0, 10.0, -0.5, 20.0), False), ((10.0, -20.0, 20.0, -0.5), False),
+    ((256.5, 10.0, 270.0, 20.0), False), ((10.0, 256.5, 20.0, 270.0), False),
+])
+def test_an_object_is_shown_when_its_bbox_meets_the_closed_picture(bbox, shown: bool) -> None:
+    assert on_screen(bbox) is shown
+
+
+def test_the_clip_is_the_prompts_range() -> None:
+    assert (clip(-5.0), clip(0.0), clip(17.5), clip(255.0), clip(300.0)) == (0.0, 0.0, 17.5, 255.0, 255.0)
+
+
+def _truth(objects: tuple[TrueObject, ...], action: tuple[float, float] | None) -> Truth:
+    return Truth(objects, {"GREEN BALL": tuple(range(len(objects)))}, (), action)
+
+
+@pytest.mark.parametrize("a, b, action", [
+    ((80.0, 200.0), (52.0, 0.0), (50.0, 200.0)),  # a is 30 px away, b 200 px (b is nearer along x alone)
+    ((100.0, 100.0), (0.0, 100.0), (100.0, 100.0)),  # a is at the action
+    ((100.0, 100.0), (100.0, 0.0), (100.0, 100.0)),
+])
+def test_a_shared_reference_is_the_object_nearest_the_action(a, b, action) -> None:
+    objects = tuple(_true("GREEN BALL", 0.0) for _ in range(2))
+    objects = (replace(objects[0], cx=a[0], cy=a[1]), replace(objects[1], cx=b[0], cy=b[1], group=1))
+    assert _truth(objects, action).reference("GREEN BALL") == 0
+    assert _truth(objects[::-1], action).reference("GREEN BALL") == 1
+    assert _truth(objects, None).reference("GREEN BALL") == 0  # nothing executed: the first
+
+
+def test_any_non_finite_coordinate_is_refused_wherever_it_is() -> None:
+    later = replace(BALL, name="BLUE BALL", x=30.0, bbox=(20.0, 90.0, 40.0, 110.0))
+    bad_object = Outcome(env="phyre", objects=(replace(BALL, bbox=(90.0, 90.0, math.nan, 110.0)), later),
+                         action=Action(50, 40, 10),
+                         status=SimulationStatus.NOT_SOLVED, events=(HIT,))
+    bad_event = Outcome(env="phyre", objects=(BALL,), events=(replace(HIT, point=(math.inf, 90.0)),))
+    for outcome in (bad_object, bad_event):
+        with pytest.raises(ValueError, match="^outcome holds a non-finite coordinate; objects, events and action"):
+            read_truth(outcome)
+
+
+def test_a_hidden_object_is_nobodys_copy() -> None:
+    """An object outside the picture states (clipped) what a shown one beside it states; it is neither
+    the other's original nor its copy, and the shown one is listed under its name."""
+    hidden = SceneObject(name="GREEN BALL", x=-30.0, y=100.0, size=20.0, bbox=(-40.0, 90.0, -20.0, 110.0),
+                         label="LEFT")
+    shown = SceneObject(name="GREEN BALL", x=-3.0, y=100.0, size=20.0, bbox=(-13.0, 90.0, 7.0, 110.0),
+                        label="LEFT")
+    truth = read_truth(Outcome(env="phyre", objects=(hidden, shown)))
+    assert [(o.visible, o.group) for o in truth.objects] == [(False, 0), (True, 1)]
+    assert truth.by_name == {"GREEN BALL": (1,)} and truth.copies == {}
+
+
+def test_coincident_copies_are_indexed_by_position() -> None:
+    truth = read_truth(Outcome(env="phyre", objects=(BALL, replace(BALL, name="BLUE BALL", x=20.0), BALL, BALL)))
+    assert [o.group for o in truth.objects] == [0, 1, 0, 0]
+    assert truth.by_name == {"GREEN BALL": (0,), "BLUE BALL": (1,)} and truth.copies == {0: (2, 3)}
+
+
+@pytest.mark.parametrize("written", ["counterclockwise", "anticlockwise", " Counter-Clockwise ", "COUNTER-CLOCKWISE"])
+def test_a_callers_rotation_is_read_in_any_spelling(written: str) -> None:
+    event = replace(HIT, rotation=written)
+    (true,) = read_truth(Outcome(env="phyre", objects=(BALL,), events=(event,))).events
+    assert true.rotation == "COUNTER-CLOCKWISE"
