@@ -17,6 +17,7 @@ from service.vaora import SECTIONS, GatedReward, GroundingReward, RewardConfig, 
 from service.vaora.breakdown import Details, RewardBreakdown, Verdict
 from service.vaora.executed import CENTRE_TOLERANCE, RADIUS_TOLERANCE, executed_outcome, same_action
 from service.vaora.grounding import grounding_score
+from service.vaora.labels import normalize_label, soft
 from service.vaora.truth import TrueObject, Truth, clip, index_objects, norm_name, on_screen, read_truth
 from sim.outcome import Action, Event, Outcome, Placement, SceneObject, SimulationStatus
 
@@ -269,3 +270,120 @@ def test_a_callers_rotation_is_read_in_any_spelling(written: str) -> None:
     event = replace(HIT, rotation=written)
     (true,) = read_truth(Outcome(env="phyre", objects=(BALL,), events=(event,))).events
     assert true.rotation == "COUNTER-CLOCKWISE"
+
+
+# ---- per-line verdicts of the causal and placement sections, and the action's (score._collision, _placement) --
+
+RAN = _ran(Action(50, 40, 10), SimulationStatus.NOT_SOLVED)  # the red ball at (50, 40): TOP-LEFT of all
+DOWN_HIT = "The [RED BALL] should [HIT] the [GREEN BALL] at [{}, {}] to push it towards [DOWN]."
+
+
+def _answer(causal: str = "", placement: str = "", action: str | None = "[50, 40, 10]") -> str:
+    return (f"<causal_actions_answer>\n{causal}\n</causal_actions_answer>\n"
+            f"<placement_answer>\n{placement}\n</placement_answer>\n"
+            + ("" if action is None else f"<action>{action}</action>"))
+
+
+def test_causal_verdicts_name_their_lines() -> None:
+    lines = ["junk", DOWN_HIT.format(100, 90), DOWN_HIT.format(101, 90)]
+    b = score(_answer(causal="\n".join(lines)), RAN, 1.0)
+    assert [(v.index, v.text, v.reason, v.score, v.match) for v in b.details.collision] == [
+        (0, "junk", "unparsed", 0.0, None), (1, lines[1], "matched", 1.0, 0), (2, lines[2], "over_limit", 0.0, None)]
+    assert b.collision == pytest.approx(0.6 * 1.0 - 0.1 * 2)  # eq. 4: w_c * c - w_c p_c * n_bad
+
+
+def test_placement_verdicts_name_their_lines() -> None:
+    lines = ["[RED BALL] is located at the [TOP-LEFT] of the [WHOLE SCENE].",
+             "[RED BALL] is located at the [BOTTOM-RIGHT] of the [GREEN BALL].",
+             "[RED BALL] is located at the [TOP] of the [PURPLE BAR]."]
+    b = score(_answer(placement="\n".join(lines)), RAN, 1.0)
+    assert [(v.index, v.text, v.reason, v.score, v.match) for v in b.details.placement] == [
+        (0, lines[0], "matched", 1.0, None), (1, lines[1], "matched", 0.0, 0),  # opposite corners: soft 0
+        (2, lines[2], "nonexistent", 0.0, None)]
+    assert b.placement == pytest.approx(0.3 * 1.0 - 0.1 * 1)  # eq. 5
+
+
+@pytest.mark.parametrize("action, outcome, verdict", [
+    ("[50, 40, 10]", RAN, "ok"),
+    ("[50, 40, 10]", _ran(Action(50, 40, 10), SimulationStatus.INVALID, ()), "invalid"),
+    (None, _ran(None, None, ()), "missing"),
+    ("", _ran(None, None, ()), "unparsed"),
+    ("[50, 40, 99]", _ran(None, None, ()), "out_of_range"),
+    ("[fifty, 40, 10]", _ran(None, None, ()), "unparsed"),
+])
+def test_the_action_verdict(action: str, outcome: Outcome, verdict: str) -> None:
+    assert score(_answer(action=action), outcome, 1.0).details.action == verdict
+
+
+@pytest.mark.parametrize("preset", ["vaora", "vaora-strict"])
+@pytest.mark.parametrize("section, details", [
+    ("scene_answer", "scene"), ("causal_actions_answer", "collision"), ("placement_answer", "placement")])
+def test_an_earlier_copy_of_a_section_is_one_bad_line_of_that_section(section: str, details: str, preset: str) -> None:
+    completion = f"<{section}>\n</{section}>\n" * 2 + "<action>[50, 40, 10]</action>"
+    got = score(completion, RAN, 1.0, preset=preset).details
+    copy = (-1, f"an earlier <{section}> block (only the last one is read)", "repeated_section", 0.0, None)
+    for name in ("scene", "collision", "placement"):
+        verdicts = [(v.index, v.text, v.reason, v.score, v.match) for v in getattr(got, name)]
+        assert verdicts == ([copy] if name == details else []), name
+
+
+def test_strict_placement_divides_by_the_references_there_are() -> None:
+    """vaora-strict: r_P = sum soft / n, n = min(max lines, 1 + names in the scene) = min(3, 2) here."""
+    whole = "[RED BALL] is located at the [TOP-LEFT] of the [WHOLE SCENE]."
+    assert score(_answer(placement=whole), RAN, 1.0, preset="vaora-strict").placement == pytest.approx(1 / 2)
+    none = RewardConfig(max_placement_lines=0)  # no line can score: n = 0, r_P = 0
+    assert score(_answer(placement=whole), RAN, 1.0, none, preset="vaora-strict").placement == 0.0
+
+
+def test_a_causal_line_takes_the_nearest_fitting_event_and_the_first_of_equals() -> None:
+    events = (replace(HIT, point=(100.0, 50.0)), replace(HIT, point=(100.0, 92.0)))
+    b = score(_answer(causal=DOWN_HIT.format(100, 90)), replace(RAN, events=events), 1.0)
+    (v,) = b.details.collision
+    assert (v.match, v.score) == (1, pytest.approx(1 - 2 / (256 * math.sqrt(2))))
+    tied = (replace(HIT, point=(100.0, 80.0)), replace(HIT, point=(100.0, 100.0)))
+    (v,) = score(_answer(causal=DOWN_HIT.format(100, 90)), replace(RAN, events=tied), 1.0).details.collision
+    assert (v.match, v.score) == (0, pytest.approx(1 - 10 / (256 * math.sqrt(2))))
+
+
+def test_a_causal_line_about_a_scene_object_no_event_touched_is_wrong_target() -> None:
+    blue = replace(BALL, name="BLUE BALL", x=200.0, bbox=(190.0, 90.0, 210.0, 110.0))
+    line = "The [RED BALL] should [HIT] the [BLUE BALL] at [200, 90] to push it towards [DOWN]."
+    (v,) = score(_answer(causal=line), replace(RAN, objects=(BALL, blue)), 1.0).details.collision
+    assert v.reason == "wrong_target"
+
+
+# ---- the verdict cap (score._details, docs/reward.md "Long completions") ----------------------------------
+
+def test_a_section_past_256_lines_keeps_256_verdicts_and_counts_the_rest() -> None:
+    green = "[GREEN BALL] is at [CENTER] [100, 100] with size [20]"
+    junk = "\n".join(f"junk {k}" for k in range(299))
+    b = score(_scene(green + "\n" + junk) + "\n<action>[50, 40, 10]</action>", RAN, 1.0)
+    assert (len(b.details.scene), b.details.n_bad, b.details.omitted) == (256, (299, 0, 0), (44, 0, 0))
+    assert (b.details.action, b.details.truncated) == ("ok", False) and b.details.scene[0].reason == "matched"
+    b = score(_answer(causal="\n".join(f"junk {k}" for k in range(300))), RAN, 1.0)
+    assert (len(b.details.collision), b.details.n_bad, b.details.omitted) == (256, (0, 300, 0), (0, 44, 0))
+    b = score(_answer(placement="\n".join(f"junk {k}" for k in range(300))), RAN, 1.0)
+    assert (len(b.details.placement), b.details.n_bad, b.details.omitted) == (256, (0, 0, 300), (0, 0, 44))
+    assert (b.details.action, b.details.truncated) == ("ok", False)
+    short = score(_answer(causal="junk"), RAN, 1.0).details
+    assert (short.action, short.truncated, short.omitted) == ("ok", False, (0, 0, 0))
+
+
+def test_score_reads_the_completion_with_the_given_limits() -> None:
+    b = score("x" * 100 + _answer(), RAN, 1.0, RewardConfig(max_completion_chars=60))
+    assert b.details.truncated and not b.format_ok
+
+
+# ---- labels (service/vaora/labels.py) ------------------------------------------------------------------
+
+def test_a_label_is_read_up_to_64_characters() -> None:
+    assert normalize_label("top left".ljust(64)) == "TOP-LEFT"
+    assert normalize_label("top left".ljust(65)) is None
+
+
+def test_soft_names_the_label_it_cannot_read() -> None:
+    with pytest.raises(ValueError, match=r"^not one of the nine labels: 'NOWHERE'$"):
+        soft("NOWHERE", "TOP")
+    with pytest.raises(ValueError, match=r"^not one of the nine labels: 'ELSEWHERE'$"):
+        soft("TOP", "ELSEWHERE")
+    assert soft("top left", "bottom_right") == 0.0 and soft("centre", "TOP") == pytest.approx(1 - 1 / (2 * math.sqrt(2)))
