@@ -387,3 +387,86 @@ def test_soft_names_the_label_it_cannot_read() -> None:
     with pytest.raises(ValueError, match=r"^not one of the nine labels: 'ELSEWHERE'$"):
         soft("TOP", "ELSEWHERE")
     assert soft("top left", "bottom_right") == 0.0 and soft("centre", "TOP") == pytest.approx(1 - 1 / (2 * math.sqrt(2)))
+
+
+# ---- scene verdicts of every kind (grounding.scene_score) ----------------------------------------------
+
+def test_every_scene_verdict_names_its_line_and_scores_nothing_unless_matched() -> None:
+    """Two coincident green balls (one stated object with a copy) and a blue one."""
+    blue = replace(BALL, name="BLUE BALL", x=200.0, bbox=(190.0, 90.0, 210.0, 110.0), label="RIGHT")
+    outcome = Outcome(env="phyre", objects=(BALL, BALL, blue))
+    green = "[GREEN BALL] is at [CENTER] [100, 100] with size [20]"
+    pink = "[PINK BALL] is at [CENTER] [100, 100] with size [20]"
+    lines = [green, green, green, pink, pink, "junk", "[BLUE BALL] is at [RIGHT] [200, 100] with size [20]",
+             "[BLUE BALL] is at [RIGHT] [201, 100] with size [20]"]
+    b = score(_scene("\n".join(lines)), outcome, None)
+    assert [(v.index, v.text, v.reason, v.score, v.match) for v in b.details.scene] == [
+        (0, green, "matched", 1.0, 0), (1, green, "coincident", 0.0, 1),  # the copy, once
+        (2, green, "duplicate", 0.0, None), (3, pink, "nonexistent", 0.0, None),
+        (4, pink, "duplicate", 0.0, None), (5, "junk", "unparsed", 0.0, None), (6, lines[6], "matched", 1.0, 2),
+        (7, lines[7], "duplicate", 0.0, None)]  # one blue ball: a second line of it is one too many
+    assert b.grounding == max(0.0, min(1.0, 0.2 * 2) - 0.1 * 5) == 0.0  # eq. 3, clamped at 0
+    strict = score(_scene("\n".join(lines)), outcome, None, preset="vaora-strict")
+    assert [v.reason for v in strict.details.scene] == [v.reason for v in b.details.scene]
+
+
+def test_strict_scene_lines_of_an_empty_scene_score_zero() -> None:
+    b = score(_scene("[GREEN BALL] is at [CENTER] [100, 100] with size [20]"), Outcome(env="phyre", objects=()),
+              None, preset="vaora-strict")
+    assert b.grounding == 0.0 and b.details.scene[0].reason == "nonexistent"
+
+
+def test_an_earlier_copy_is_counted_besides_the_lines_of_the_scored_block() -> None:
+    line = "[GREEN BALL] is at [CENTER] [100, 100] with size [20]"
+    b = score(_scene("junk") + "\n" + _scene(line), Outcome(env="phyre", objects=(BALL,)), None)
+    assert [(v.index, v.reason) for v in b.details.scene] == [(0, "matched"), (-1, "repeated_section")]
+    assert b.grounding == pytest.approx(0.2 * 1.0 - 0.1)
+
+
+# ---- parse: limits, the exact layout's pieces, the action's range -----------------------------------------
+
+def test_a_completion_of_exactly_the_cap_is_read_whole() -> None:
+    text = _answer()
+    assert not parse(text, RewardConfig(max_completion_chars=len(text))).truncated
+    cut = parse("<action>[1, 2, 3]</action>" + text, RewardConfig(max_completion_chars=len(text)))
+    assert cut.truncated and cut.action == (50.0, 40.0, 10.0)  # the tail is read
+
+
+def test_lines_past_a_sections_limit_are_unread_failures() -> None:
+    lines = [DOWN_HIT.format(100, 90 + k) for k in range(3)]
+    places = [f"[RED BALL] is located at the [TOP-LEFT] of the [{n}]." for n in ("WHOLE SCENE", "GREEN BALL",
+                                                                                  "BLUE BALL", "RED BAR")]
+    r = parse(_answer(causal="\n".join(lines), placement="\n".join(places)))
+    assert [(line.index, line.claim is None) for line in r.collisions] == [(0, False), (1, False), (2, True)]
+    assert [(line.index, line.claim is None) for line in r.placements] == [(0, False), (1, False), (2, False),
+                                                                           (3, True)]
+    assert r.failures == (r.collisions[2], r.placements[3])
+
+
+def test_the_exact_layout_is_cut_at_its_tags() -> None:
+    bodies = {"scene_answer": "[GREEN BALL] is at [CENTER] [100, 100] with size [20]", "action": "51, 39, 23"}
+    text = "".join(f"<{s}>{bodies.get(s, 'r')}</{s}>" for s in SECTIONS)  # no newline anywhere
+    r = parse(text)
+    assert r.format_ok and r.action == (51.0, 39.0, 23.0) and r.scene[0].claim.name == "GREEN BALL"
+    junk = text.replace("</scene_reasoning><scene_answer>", "</scene_reasoning>x<scene_answer>")
+    assert not parse(junk).format_ok  # one character between two sections
+
+
+@pytest.mark.parametrize("action, error", [
+    ("[255, 0, 2]", None), ("[0, 255, 32]", None), ("[255.5, 0, 2]", "out_of_range"), ("[0, -0.5, 2]", "out_of_range"),
+    ("[10, 10, 1.9]", "out_of_range"), ("[10, 10, 32.1]", "out_of_range"),
+    ("[10, 10, 10]".ljust(200), None), ("[10, 10, 10]".ljust(201), "unparsed"),  # the body's 200-character cap
+])
+def test_the_action_range_is_closed_and_the_body_capped(action: str, error: str | None) -> None:
+    assert parse(f"<action>{action}</action>").action_error == error
+
+
+# ---- the truth is read once only where the outcome cannot change (truth.truth_of) -------------------------
+
+def test_a_hand_built_outcome_with_a_list_is_read_afresh() -> None:
+    objects = [BALL]
+    outcome = Outcome(env="phyre", objects=objects, events=())  # type: ignore[arg-type]
+    line = _scene("[BLUE BALL] is at [RIGHT] [200, 100] with size [20]")
+    assert score(line, outcome, None).details.scene[0].reason == "nonexistent"
+    objects.append(replace(BALL, name="BLUE BALL", x=200.0, bbox=(190.0, 90.0, 210.0, 110.0), label="RIGHT"))
+    assert score(line, outcome, None).details.scene[0].reason == "matched"
