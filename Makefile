@@ -117,7 +117,9 @@ test-protocols: install $(OPENENV_STAMP) $(VERIFIERS_STAMP)
 # the checkout is named by its settings (their defaults: shared/ beside the checkout).
 MUTATION_DATA := VAORA_PHYRE_DEV=$${VAORA_PHYRE_DEV:-$(CURDIR)/../shared/reference/phyre_dev.jsonl} \
 	VAORA_VTOOLS_DEV=$${VAORA_VTOOLS_DEV:-$(CURDIR)/../shared/reference/vtools_dev.jsonl} \
-	VAORA_PAPER_TEX=$${VAORA_PAPER_TEX:-$(CURDIR)/../shared/paper/vaora-paper.tex}
+	VAORA_PAPER_TEX=$${VAORA_PAPER_TEX:-$(CURDIR)/../shared/paper/vaora-paper.tex} \
+	VAORA_VTOOLS_LEVELS=$${VAORA_VTOOLS_LEVELS:-$(CURDIR)/../shared/reference/vtools/levels} \
+	VAORA_CRAFT_REFERENCE=$${VAORA_CRAFT_REFERENCE:-$(CURDIR)/../shared/reference/craft}
 
 mutation: install
 	$(MUTATION_DATA) $(BIN)/mutmut run --max-children 1 $(MUTANTS) || true
