@@ -149,7 +149,7 @@ def test_a_chunks_hybrid_items_share_one_learned_pass(monkeypatch: pytest.Monkey
     monkeypatch.setattr(model, "p_success", counted)
     gate._p_cache.clear()
     prepare_chunk(jobs)
-    answers = [run_job(job).value for job in jobs]
+    answers = [run_job(job).data for job in jobs]
     assert len(calls) == 1  # one learned pass for the chunk; the rollouts ran per item
     # The gate's own learned model: its scene features are cached, and features encoded under another
     # torch thread count (another test's) may differ in the last bits.

@@ -15,6 +15,8 @@ from collections.abc import Callable, Iterable, Iterator
 from pathlib import Path
 from typing import Any
 
+import orjson
+
 from service.errors import ItemError, item_error
 
 CHUNK_LINES = 256  # lines read and submitted to the pool at once
@@ -26,7 +28,7 @@ def line_job(line: str, model: type, to_job: Callable[[Any], Any]) -> Any:
     from service.http.strict import validate
 
     try:
-        data = json.loads(line, parse_constant=lambda name: float("nan"))
+        data = loads(line)
     except ValueError as exc:
         return item_error("invalid_json", "line", f"line is not JSON: {exc}")
     if not isinstance(data, dict):
@@ -34,6 +36,31 @@ def line_job(line: str, model: type, to_job: Callable[[Any], Any]) -> Any:
     data.pop(PASSTHROUGH, None)
     item = validate(model, data)
     return item if isinstance(item, ItemError) else to_job(item)
+
+
+def loads(line: str) -> Any:
+    """A line's JSON value: orjson for what it reads, else `json` (NaN and Infinity read as NaN, so the
+    item's validation names the field; integers past 64 bits; its error messages).
+
+    Raises:
+        ValueError: not JSON.
+    """
+    try:
+        return orjson.loads(line)
+    except orjson.JSONDecodeError:
+        return json.loads(line, parse_constant=lambda name: float("nan"))
+
+
+def dumps(record: dict[str, Any]) -> str:
+    """One output line: the record as compact JSON (a worker's `Encoded` values embedded as they are)."""
+    from service.work.jobs import JSON_OPTIONS, Encoded
+
+    def fragment(obj: Any) -> Any:
+        if isinstance(obj, Encoded):
+            return orjson.Fragment(obj.raw)
+        raise TypeError(f"{type(obj).__name__} is not JSON")
+
+    return orjson.dumps(record, default=fragment, option=JSON_OPTIONS | orjson.OPT_PASSTHROUGH_DATACLASS | orjson.OPT_APPEND_NEWLINE).decode()
 
 
 def chunks(stream: Any) -> Iterator[list[str]]:
@@ -52,7 +79,7 @@ def chunks(stream: Any) -> Iterator[list[str]]:
 def echo(line: str) -> dict[str, Any]:
     """The fields of a line that its record repeats (all but `completion`, which can be long)."""
     try:
-        base = json.loads(line)
+        base = loads(line)
     except ValueError:
         base = {"input": line.rstrip("\n")[:200]}
     if not isinstance(base, dict):
@@ -144,7 +171,7 @@ def run_lines(
             out = {**echo(line), "error": error}
         else:
             out = record(line, result)
-        sink.write(json.dumps(out) + "\n")
+        sink.write(dumps(out))
 
     with source, sink, tqdm(unit=unit, disable=args.quiet or args.output == "-") as bar:
         lines = numbered(source)
@@ -168,7 +195,7 @@ def _key(job: Any) -> tuple[str, str]:
 
 def _on_pool(settings: Any, lines: Iterable[str], make_job: Callable[[str], Any],
              emit: Callable[[str, Any], None], bar: Any, expert: bool) -> int:
-    from service.http.app import build_pool
+    from service.http.pools import build_pool
 
     pool = build_pool(settings, expert=expert)
     pool.start()
@@ -190,7 +217,7 @@ def _on_pool(settings: Any, lines: Iterable[str], make_job: Callable[[str], Any]
 def _on_ray(address: str, settings: Any, lines: Iterable[str], make_job: Callable[[str], Any],
             emit: Callable[[str, Any], None], bar: Any, expert: bool) -> int:
     """The same jobs on a Ray cluster (`service.pool.ray_batch`): same functions, same records, same order."""
-    from service.http.app import worker_spec
+    from service.http.pools import worker_spec
     from service.pool import ray_batch
     from service.work import init_worker, pool_error, prepare_chunk, run_job
 

@@ -16,20 +16,31 @@ COMMAND_MODULES = (
 )
 
 
-def build_parser() -> argparse.ArgumentParser:
-    """The full argument parser."""
+def build_parser(command: str | None = None) -> argparse.ArgumentParser:
+    """The argument parser: every subcommand, or only `command`'s when it names one.
+
+    A batch run pays for the imports of its own subcommand only (`vaora expert`'s pull in torch, a
+    couple of CPU-seconds); `vaora --help` or an unknown name still gets every subcommand.
+    """
     parser = argparse.ArgumentParser(prog="vaora", description="VAORA reward service and tools")
     subparsers = parser.add_subparsers(dest="command", required=True)
-    for name in COMMAND_MODULES:
+    names = [name for name in COMMAND_MODULES if name.rsplit(".", 1)[1] == command] or COMMAND_MODULES
+    for name in names:
         importlib.import_module(name).register(subparsers)
     return parser
+
+
+def _command(argv: list[str]) -> str | None:
+    """The subcommand `argv` names (its first word), or None."""
+    return argv[0] if argv and not argv[0].startswith("-") else None
 
 
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the `vaora` console script."""
     from service.pool.ray_cluster import RayUnavailableError  # imports no ray
 
-    args = build_parser().parse_args(argv)
+    argv = sys.argv[1:] if argv is None else argv
+    args = build_parser(_command(argv)).parse_args(argv)
     try:
         return int(args.func(args) or 0)
     except RayUnavailableError as exc:  # --ray without the extra, or no cluster there

@@ -21,6 +21,7 @@ def run(args: argparse.Namespace) -> int:
     from service.http.edge.reward import reward_job
     from service.http.limits import Limits
     from service.http.schemas import RewardItemIn
+    from service.registry import experts
     from service.settings import Settings
 
     overrides: dict[str, Any] = {
@@ -40,6 +41,7 @@ def run(args: argparse.Namespace) -> int:
         lambda line: line_job(line, RewardItemIn, lambda item: reward_job(item, limits)),
         lambda line, result: {**echo(line), "reward": result.value},
         "completion",
+        expert=experts.get(settings.expert).learned,  # lines naming a learned expert load it on first use
         skip=skip,
     )
     print(summary("scored", done, errors, kept), file=sys.stderr)

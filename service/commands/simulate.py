@@ -11,14 +11,14 @@ from service.commands.resume import ResumeError
 
 
 def _record(line: str, result: Any) -> dict[str, Any]:
-    data = result.value
+    data = result.data
     return {
         **echo(line),
         "status": data["action_status"],
         "invalid_reason": data["invalid_reason"],
         "steps": data["steps"],
         "first_contact_index": data["first_contact_index"],
-        "outcome": data,
+        "outcome": result.value,  # the worker's encoding, written as it is
     }
 
 

@@ -22,13 +22,11 @@ from service.http.limits import Limits
 from service.http.metrics import Metrics
 from service.http.middleware import DOCS_ASSETS, EdgeMiddleware, error_response
 from service.http.openapi import HAND_READ_MODELS, component_schemas
+from service.http.pools import build_pool, worker_spec  # noqa: F401  (also imported from here)
 from service.http.protocols import mount as mount_protocols
 from service.http.routes import ROUTERS
 from service.http.routes.common import FastJSONResponse
-from service.pool.pool import WorkerPool
-from service.pool.state import PoolConfig
 from service.settings import Settings, get_settings
-from service.work import WorkerSpec, init_worker, pool_error, prepare_chunk, run_job
 
 API_DESCRIPTION = (
     "VAORA rewards as a service: simulate actions, score completions, ask the expert. "
@@ -77,34 +75,6 @@ def _load_envs(settings: Settings) -> dict[str, Any]:
         env.task_ids()
         envs[name] = env
     return envs
-
-
-def build_pool(settings: Settings, expert: bool = True) -> WorkerPool:
-    """The worker pool the settings describe (not started); `expert=False` skips preloading the expert."""
-    config = PoolConfig(
-        workers=settings.workers,
-        item_timeout_s=settings.item_timeout_s,
-        start_timeout_s=settings.worker_start_timeout_s,
-        queue_limit=settings.queue_limit,
-        chunk_items=settings.chunk_items,
-    )
-    spec = worker_spec(settings, expert)
-    if settings.backend == "ray":  # the same pool, its workers Ray actors on the cluster's CPUs
-        from service.pool.ray_pool import RayPool
-
-        actors = settings.workers if "workers" in settings.model_fields_set else None
-        return RayPool(
-            run_job, pool_error, config, init_worker, (spec,), prepare_chunk, settings.ray_address, actors
-        )
-    return WorkerPool(run_job, pool_error, config, init_worker, (spec,), prepare=prepare_chunk)
-
-
-def worker_spec(settings: Settings, expert: bool = True) -> WorkerSpec:
-    """What each worker preloads, from the settings; `expert=False` skips the expert."""
-    return WorkerSpec(
-        envs=settings.env_names(), expert_split=settings.expert_split if expert else "",
-        cache_size=settings.outcome_cache_size, env_options=settings.env_options(),
-    )
 
 
 def create_app(settings: Settings | None = None) -> FastAPI:

@@ -166,7 +166,7 @@ async def attempt(
                               "the attempt is not recorded"))
         if isinstance(result, ItemError):
             _raise(_at_action(result, len(episode.attempts)))
-        episode = episode.with_attempt(turn, result.value)
+        episode = episode.with_attempt(turn, result.data)
     except BaseException:
         store.abort(episode_id)
         raise

@@ -6,6 +6,7 @@ from service.work.handlers import pool_error, run_job
 from service.work.jobs import (
     Done,
     DqnJob,
+    Encoded,
     ExpertChoice,
     RenderJob,
     RewardJob,
@@ -18,6 +19,7 @@ from service.work.state import init_worker
 __all__ = [
     "Done",
     "DqnJob",
+    "Encoded",
     "ExpertChoice",
     "ExpertUnavailableError",
     "Gate",

@@ -14,7 +14,7 @@ from service.errors import ItemError, from_sim_error, item_error
 from service.work.craft import run_craft_reward
 from service.work.feedback import run_feedback
 from service.work.gate import ExpertUnavailableError
-from service.work.jobs import Done, DqnJob, RenderJob, SimulateJob
+from service.work.jobs import Done, DqnJob, Encoded, RenderJob, SimulateJob
 from service.work.reward import outcome_value, run_reward
 from service.work.state import outcome_of, worker_state
 
@@ -42,7 +42,8 @@ def _simulate(job: SimulateJob) -> Done:
     env = sim.get(job.env)
     space = job.action_space or env.action_spaces[0]  # the default when none was given, said in the answer
     outcome, hit = outcome_of(env, job.task_id, job.action, space, job.tool)
-    return Done(outcome_value(outcome, job.action, space), rollouts=0 if hit else 1, cache_hits=int(hit))
+    value = Encoded.of(outcome_value(outcome, job.action, space))
+    return Done(value, rollouts=0 if hit else 1, cache_hits=int(hit))
 
 
 def _render(job: RenderJob) -> Done:

@@ -6,15 +6,52 @@ from dataclasses import dataclass
 from typing import Any, ClassVar
 
 import numpy as np
+import orjson
+
+class _Fields:
+    """Pickled as (class, field values): the dataclass default for frozen slotted classes calls `fields()`
+    for every object on both ends, a third of what a job or a result costs to cross the pipe."""
+
+    __slots__ = ()
+
+    def __reduce__(self) -> tuple[Any, tuple[Any, ...]]:
+        return type(self), tuple(getattr(self, name) for name in self.__slots__)  # type: ignore[attr-defined]
+
+
+# Numpy scalars and arrays as JSON numbers and lists; int keys as strings (as `json` and pydantic do).
+JSON_OPTIONS = orjson.OPT_SERIALIZE_NUMPY | orjson.OPT_NON_STR_KEYS
 
 
 @dataclass(frozen=True, slots=True)
-class Done:
-    """A finished item: its JSON value (or image bytes) and what it cost."""
+class Encoded(_Fields):
+    """A JSON value a worker encoded once: it crosses the pipe as bytes (a 2 KB outcome pickled as a
+    dict costs the two processes ~60 us, as bytes ~5 us) and an HTTP answer or a JSONL line embeds it
+    as it is (`orjson.Fragment`)."""
+
+    raw: bytes
+
+    @classmethod
+    def of(cls, value: Any) -> Encoded:
+        """`value` encoded (dicts, lists, tuples, numbers, strings, None, numpy values)."""
+        return cls(orjson.dumps(value, option=JSON_OPTIONS))
+
+    def decode(self) -> Any:
+        """The value as Python objects again."""
+        return orjson.loads(self.raw)
+
+
+@dataclass(frozen=True, slots=True)
+class Done(_Fields):
+    """A finished item: its JSON value (a Python value, or `Encoded`), or image bytes, and what it cost."""
 
     value: Any
     rollouts: int = 0
     cache_hits: int = 0
+
+    @property
+    def data(self) -> Any:
+        """The value as Python objects (an `Encoded` value decoded)."""
+        return self.value.decode() if isinstance(self.value, Encoded) else self.value
 
 
 @dataclass(frozen=True, slots=True)
@@ -35,7 +72,7 @@ class WorkerSpec:
 
 
 @dataclass(frozen=True, slots=True)
-class ExpertChoice:
+class ExpertChoice(_Fields):
     """Which expert gives p, decided once at the edge.
 
     Attributes:
@@ -58,7 +95,7 @@ class ExpertChoice:
 
 
 @dataclass(frozen=True, slots=True)
-class SimulateJob:
+class SimulateJob(_Fields):
     """Run one action and return its outcome JSON."""
 
     kind: ClassVar[str] = "simulate"
@@ -70,7 +107,7 @@ class SimulateJob:
 
 
 @dataclass(frozen=True, slots=True)
-class RenderJob:
+class RenderJob(_Fields):
     """Render a task's initial scene (PNG) or an action's rollout (GIF)."""
 
     kind: ClassVar[str] = "render"
@@ -83,7 +120,7 @@ class RenderJob:
 
 
 @dataclass(frozen=True, slots=True)
-class RewardJob:
+class RewardJob(_Fields):
     """Parse a completion, simulate its action (unless `outcome` is the caller's), gate with p, score.
 
     Attributes:
@@ -111,7 +148,7 @@ class RewardJob:
 
 
 @dataclass(frozen=True, slots=True, eq=False)
-class DqnJob:
+class DqnJob(_Fields):
     """The expert's p_success for many actions (an N x 3 float array) on one task, optionally ranked."""
 
     kind: ClassVar[str] = "dqn"
@@ -124,7 +161,7 @@ class DqnJob:
 
 
 @dataclass(frozen=True, slots=True)
-class Attempt:
+class Attempt(_Fields):
     """One attempt of a multi-turn episode: a completion (scored as a reward item) or a bare action.
 
     Attributes:
@@ -141,7 +178,7 @@ class Attempt:
 
 
 @dataclass(frozen=True, slots=True)
-class FeedbackJob:
+class FeedbackJob(_Fields):
     """What the latest attempt of an episode did (text, key frames), its breakdown and the episode's reward.
 
     Attributes:

@@ -13,7 +13,7 @@ import numpy as np
 from service.errors import ItemError, item_error
 from service.registry import experts
 from service.registry.experts import LEARNED, OUTCOME
-from service.work.jobs import Done, ExpertChoice, RewardJob
+from service.work.jobs import Done, Encoded, ExpertChoice, RewardJob
 from service.work.state import outcome_of, worker_state
 
 # A completion's `<action>` is in the prompt's image pixels (every env's prompt asks for it so).
@@ -52,7 +52,7 @@ def run_reward(job: RewardJob) -> Done | ItemError:
     scored = score_job(job)
     if isinstance(scored, ItemError):
         return scored
-    return Done(reward_value(job, scored), rollouts=scored.rollouts, cache_hits=scored.cache_hits)
+    return Done(Encoded.of(reward_value(job, scored)), rollouts=scored.rollouts, cache_hits=scored.cache_hits)
 
 
 def outcome_value(outcome: Any, action: Any = None, space: str | None = None) -> dict[str, Any]:

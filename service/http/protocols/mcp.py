@@ -73,7 +73,7 @@ def build_mcp(app: Any) -> MCPServer:
         (result,) = await run_items(runtime, decoded)
         if isinstance(result, ItemError):
             raise _fail(result)
-        return result.value
+        return result.data
 
     @server.tool()
     async def list_tasks(env: EnvArg = "phyre", split: Annotated[str | None, Field(max_length=64)] = None,

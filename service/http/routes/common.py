@@ -5,8 +5,9 @@ from __future__ import annotations
 from collections.abc import Callable, Sequence
 from typing import Any
 
+import orjson
 from fastapi.responses import JSONResponse
-from pydantic_core import to_json
+from pydantic_core import to_jsonable_python
 
 from service import logging as service_logging
 from service.errors import ItemError, ServiceError
@@ -14,6 +15,8 @@ from service.http.deps import Runtime, run_jobs
 from service.http.edge.cost import same_work
 from service.http.edge.types import Decoded
 from service.http.schemas import ErrorEnvelope
+from service.work import Encoded
+from service.work.jobs import JSON_OPTIONS
 
 ERROR_RESPONSES: dict[int | str, dict[str, Any]] = {
     code: {"model": ErrorEnvelope, "description": text}
@@ -77,11 +80,19 @@ def _log_failures(results: Sequence[Any], batch: bool) -> None:
 
 
 class FastJSONResponse(JSONResponse):
-    """JSON rendered by pydantic-core (Rust), ~10x faster than `json.dumps` on large answers."""
+    """JSON rendered by orjson (~10x faster than `json.dumps` on large answers); a worker's `Encoded`
+    values go in as the bytes they are, anything orjson does not know (models, dataclasses) as pydantic
+    renders it."""
 
     def render(self, content: Any) -> bytes:
         """The body bytes."""
-        return to_json(content)
+        return orjson.dumps(content, default=_jsonable, option=JSON_OPTIONS | orjson.OPT_PASSTHROUGH_DATACLASS)
+
+
+def _jsonable(obj: Any) -> Any:
+    if isinstance(obj, Encoded):
+        return orjson.Fragment(obj.raw)
+    return to_jsonable_python(obj)
 
 
 def answer(content: Any) -> FastJSONResponse:

@@ -24,10 +24,9 @@ LOGGED = ("gated", "grounding", "placement", "collision", "p_success", "success"
 async def get_reward(request: Request, runtime: RuntimeDep) -> GetRewardOut:
     """One reward per query; the task comes from `labels` (see GetRewardIn). A failed item scores 0."""
     results = await run_items(runtime, await decoded(request, runtime, "get_reward"))
-    scores = [0.0 if isinstance(r, ItemError) else float(r.value["score"]) for r in results]
-    logs = {
-        key: [None if isinstance(r, ItemError) else float(r.value[key]) for r in results] for key in LOGGED
-    }
+    values = [None if isinstance(r, ItemError) else r.data for r in results]
+    scores = [0.0 if v is None else float(v["score"]) for v in values]
+    logs = {key: [None if v is None else float(v[key]) for v in values] for key in LOGGED}
     errors = [r.to_dict() if isinstance(r, ItemError) else None for r in results]
     return GetRewardOut.model_validate(
         {"rewards": scores, "scores": scores, "extra_logs": logs, "errors": errors}
