@@ -49,7 +49,10 @@ $(NODE_STAMP): package.json package-lock.json
 	npm ci --ignore-scripts --no-audit --no-fund --loglevel=error
 	touch $(NODE_STAMP)
 
+# Byte-compiled once here: an editable install leaves our modules as source, and with
+# PYTHONDONTWRITEBYTECODE set every `vaora` command and worker would compile them again (~0.2 s each).
 install: $(STAMP) $(NATIVE_STAMP) $(NODE_STAMP)
+	$(BIN)/python -m compileall -q sim service expert
 
 serve: install
 	$(BIN)/vaora serve
