@@ -8,8 +8,13 @@ Starts `vaora serve` on a free loopback port (or uses --url), then measures with
 * inproc: the same step scored by the same worker pool (`service.http.app.build_pool`, same workers) with
   no HTTP in between, interleaved with the HTTP repeats; `http_over_inproc_throughput` is the ratio of
   the two throughputs (1.0 = no overhead, 0.9 = 10% overhead).
+* scaling: one HTTP step each of 512, 1,024 and 4,096 distinct completions (8 a task), seconds and
+  seconds per 1,000 completions (flat = linear).
+* floor: the rollouts of a 512-step over (workers x the native core's rollouts per CPU-second, measured
+  here in the same run on 400 of the step's actions): the step's time with zero overhead.
 * concurrency: C clients each posting groups of --group completions for --seconds; completions/s and
-  p50/p99 request latency.
+  p50/p99 request latency; `64_over_8_throughput`.
+* worker RSS (MB, /proc) after the warm-up and at the end.
 
 Prints one JSON line. Example: `.venv/bin/python benchmarks/load.py --expert sim`.
 """
@@ -31,6 +36,7 @@ import httpx
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(ROOT / "benchmarks"))
 
 SEED = 20260101  # fixed inputs: task choice and actions derive from it
 STEP_TASKS = 64  # a GRPO step: 64 prompts x 8 samples = 512 completions
@@ -52,11 +58,11 @@ TEMPLATE = (
 )
 
 
-def _task_ids() -> list[str]:
+def _task_ids(count: int = STEP_TASKS) -> list[str]:
     import sim
 
     ids = sim.get("phyre").task_ids()
-    return [ids[(i * 39) % len(ids)] for i in range(STEP_TASKS)]
+    return [ids[(i * 39) % len(ids)] for i in range(count)]
 
 
 def step_items(tasks: list[str], repeat: int, kind: str, expert: str) -> list[dict]:
@@ -96,6 +102,7 @@ def start_server(workers: int, expert: str) -> tuple[str, subprocess.Popen]:
         "VAORA_WORKERS": str(workers),
         "VAORA_EXPERT": expert,
         "VAORA_LOG_LEVEL": "WARNING",
+        "VAORA_READYZ_DETAIL": "1",  # worker pids, for their RSS
     }
     proc = subprocess.Popen(
         [sys.executable, "-m", "service", "serve"],
@@ -181,6 +188,29 @@ async def concurrency(
     }
 
 
+def worker_rss(url: str) -> list[float]:
+    """Resident MB of each pool worker of the server (pids from /readyz, shown with VAORA_READYZ_DETAIL)."""
+    from procs import rss_mb
+
+    workers = httpx.get(url + "/readyz", timeout=10).json()["workers"]
+    return [round(rss_mb(w["pid"]), 1) for w in workers if w.get("pid")]
+
+
+def core_rate(tasks: list[str], expert: str) -> float:
+    """The native core's rollouts per CPU-second on 400 of a step's actions (outcomes built), here and now."""
+    from sim.phyre.rollout import outcome_of, run
+    from service.vaora import parse
+
+    actions = [(item["task_id"], parse(item["completion"]).action) for item in step_items(tasks, 997, "unique",
+                                                                                         expert)[:400]]
+    for task, action in actions[:50]:  # tasks loaded
+        outcome_of(run(task, action, "pixel"))
+    started = time.process_time()
+    for task, action in actions:
+        outcome_of(run(task, action, "pixel"))
+    return len(actions) / (time.process_time() - started)
+
+
 def _commit() -> str:
     try:
         return subprocess.run(
@@ -191,7 +221,7 @@ def _commit() -> str:
 
 
 async def main_async(args: argparse.Namespace, url: str, pool: object) -> dict:
-    """HTTP and in-process steps, interleaved repeat by repeat (same machine load); then concurrency."""
+    """HTTP and in-process steps, interleaved repeat by repeat (same machine load); scaling; concurrency."""
     tasks = _task_ids()
     out: dict = {"steps": {}}
     async with httpx.AsyncClient(base_url=url, timeout=120) as client:
@@ -211,9 +241,24 @@ async def main_async(args: argparse.Namespace, url: str, pool: object) -> dict:
                 "http_over_inproc_throughput": round(i / h, 3),
                 "completions_per_s_http": round(STEP_TASKS * GROUP / h, 1),
             }
+        out["worker_rss_mb_fresh"] = worker_rss(url)
+        scaling = []
+        for size in args.scaling:
+            seconds = await http_step(client, step_items(_task_ids(size // GROUP), 3000 + size, "unique", args.expert))
+            scaling.append({"completions": size, "http_s": round(seconds, 3),
+                            "s_per_1000": round(1000 * seconds / size, 3)})
+        out["scaling"] = scaling
+    rate = core_rate(tasks, args.expert)
+    out["floor"] = {"core_rollouts_per_cpu_s": round(rate, 1),
+                    "step_512_floor_s": round(STEP_TASKS * GROUP / (args.workers * rate), 3)}
+    out["floor"]["unique_http_over_floor"] = round(out["steps"]["unique"]["http_s_median"]
+                                                   / out["floor"]["step_512_floor_s"], 3)
     out["concurrency"] = [
         await concurrency(url, c, args.seconds, args.group, tasks, args.expert) for c in (1, 8, 64)
     ]
+    by_clients = {c["clients"]: c for c in out["concurrency"]}
+    out["64_over_8_throughput"] = round(by_clients[64]["completions_per_s"] / by_clients[8]["completions_per_s"], 3)
+    out["worker_rss_mb_end"] = worker_rss(url)
     return out
 
 
@@ -227,6 +272,8 @@ def main() -> None:
     parser.add_argument(
         "--group", type=int, default=GROUP, help="completions per request in the concurrency runs"
     )
+    parser.add_argument("--scaling", type=int, nargs="*", default=[512, 1024, 4096],
+                        help="step sizes of the scaling run (multiples of 8)")
     args = parser.parse_args()
 
     from service.http.app import build_pool
@@ -242,6 +289,7 @@ def main() -> None:
             url, proc = start_server(args.workers, args.expert)
         while not pool.stats().ready:
             time.sleep(0.1)
+        load_at_start = round(os.getloadavg()[0], 2)
         result = asyncio.run(main_async(args, url, pool))
     finally:
         if proc is not None:
@@ -260,6 +308,7 @@ def main() -> None:
             "python": platform.python_version(),
             "commit": _commit(),
             "load_avg_1m": round(os.getloadavg()[0], 2),
+            "load_avg_1m_at_start": load_at_start,
         }
     )
     print(json.dumps(result))

@@ -197,7 +197,7 @@ def _on_pool(settings: Any, lines: Iterable[str], make_job: Callable[[str], Any]
              emit: Callable[[str, Any], None], bar: Any, expert: bool) -> int:
     from service.http.pools import build_pool
 
-    pool = build_pool(settings, expert=expert)
+    pool = build_pool(settings, expert=expert, tasks=False)
     pool.start()
     done = 0
     try:

@@ -8,8 +8,9 @@ from service.settings import Settings
 from service.work import WorkerSpec, init_worker, pool_error, prepare_chunk, run_job
 
 
-def build_pool(settings: Settings, expert: bool = True) -> WorkerPool:
-    """The worker pool the settings describe (not started); `expert=False` skips preloading the expert."""
+def build_pool(settings: Settings, expert: bool = True, tasks: bool = True) -> WorkerPool:
+    """The worker pool the settings describe (not started); `expert=False` skips preloading the expert,
+    `tasks=False` the envs' tasks (a batch job loads what its lines name, on first use)."""
     config = PoolConfig(
         workers=settings.workers,
         item_timeout_s=settings.item_timeout_s,
@@ -17,7 +18,7 @@ def build_pool(settings: Settings, expert: bool = True) -> WorkerPool:
         queue_limit=settings.queue_limit,
         chunk_items=settings.chunk_items,
     )
-    spec = worker_spec(settings, expert)
+    spec = worker_spec(settings, expert, tasks)
     if settings.backend == "ray":  # the same pool, its workers Ray actors on the cluster's CPUs
         from service.pool.ray_pool import RayPool
 
@@ -28,9 +29,9 @@ def build_pool(settings: Settings, expert: bool = True) -> WorkerPool:
     return WorkerPool(run_job, pool_error, config, init_worker, (spec,), prepare=prepare_chunk)
 
 
-def worker_spec(settings: Settings, expert: bool = True) -> WorkerSpec:
-    """What each worker preloads, from the settings; `expert=False` skips the expert."""
+def worker_spec(settings: Settings, expert: bool = True, tasks: bool = True) -> WorkerSpec:
+    """What each worker preloads, from the settings; `expert=False` skips the expert, `tasks=False` the tasks."""
     return WorkerSpec(
-        envs=settings.env_names(), expert_split=settings.expert_split if expert else "",
+        envs=settings.env_names() if tasks else (), expert_split=settings.expert_split if expert else "",
         cache_size=settings.outcome_cache_size, env_options=settings.env_options(),
     )

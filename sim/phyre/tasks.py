@@ -4,9 +4,10 @@ from __future__ import annotations
 
 import gzip
 import hashlib
-import json
 from functools import cache
 from importlib import resources
+
+import orjson
 
 from sim.errors import UnknownSplitError, UnknownTaskError
 from sim.scene import Body, Circle, Color, Goal, Polygon, Scene, ShapeType
@@ -48,7 +49,7 @@ def _body(index: int, raw: dict) -> Body:
 @cache
 def _raw_tasks() -> dict[str, dict]:
     data = resources.files("sim").joinpath("data/phyre/tasks.json.gz").read_bytes()
-    return {t["task_id"]: t for t in json.loads(gzip.decompress(data))["tasks"]}
+    return {t["task_id"]: t for t in orjson.loads(gzip.decompress(data))["tasks"]}  # ~4x json's speed
 
 
 @cache
