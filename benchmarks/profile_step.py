@@ -29,6 +29,12 @@ from load import _task_ids, start_server, step_items  # noqa: E402
 from profile_table import table  # noqa: E402
 
 
+def _py_spy() -> str:
+    """py-spy beside this Python (a venv's bin), else the one on PATH."""
+    beside = Path(sys.executable).parent / "py-spy"
+    return str(beside) if beside.exists() else "py-spy"
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--steps", type=int, default=5)
@@ -46,7 +52,7 @@ def main() -> None:
     try:
         with httpx.Client(base_url=url, timeout=120) as client:
             client.post("/reward", json={"items": step_items(tasks, 500, args.kind, args.expert)})  # warm-up
-            spy = subprocess.Popen(["py-spy", "record", "--pid", str(server.pid), "--subprocesses", "--rate",
+            spy = subprocess.Popen([_py_spy(), "record", "--pid", str(server.pid), "--subprocesses", "--rate",
                                     str(args.rate), "--format", "raw", "--output", str(raw)],
                                    stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
             time.sleep(2.0)  # py-spy attaches to the server and its workers

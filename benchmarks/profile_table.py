@@ -21,7 +21,9 @@ from pathlib import Path
 # Innermost frames of a thread that waits rather than works.
 WAITS = ("Connection._poll (", "wait (multiprocessing/connection", "Connection._recv (", "Connection._send (",
          "Condition.wait (", "Event.wait (", "select (selectors", "_wait_for_tstate_lock (", "Thread.join (",
-         "sleep (", "BaseSelectorEventLoop._read_from_self (", "Queue.get (")
+         "sleep (", "BaseSelectorEventLoop._read_from_self (", "Queue.get (",
+         "Runner.run (asyncio/runners.py",  # uvloop's loop, in C: waiting on its sockets
+         "_worker (concurrent/futures/thread.py")  # an executor thread waiting for work
 WAITING = "waiting (poll, pipe read/write, locks, select)"
 # (part, patterns): the first part with a pattern in some frame of a stack takes the sample.
 PARTS: tuple[tuple[str, tuple[str, ...]], ...] = (
@@ -46,10 +48,10 @@ PARTS: tuple[tuple[str, tuple[str, ...]], ...] = (
 )
 
 
-def role(process: str) -> str:
-    """What a py-spy process label is: a pool worker, a body decoder or the main process."""
+def role(process: str, frames: list[str] = ()) -> str:  # type: ignore[assignment]
+    """What a sampled process is: a pool worker, a body decoder (both spawned children) or the main process."""
     if "spawn_main" in process or "multiprocessing-fork" in process:
-        return "worker"
+        return "decoder" if any("service/http/decoder.py" in f for f in frames) else "worker"
     return "main"
 
 
@@ -63,7 +65,7 @@ def table(path: Path) -> dict[str, Counter[str]]:
         frames = stack.split(";")
         processes = [f for f in frames if f.startswith("process ")]
         python = [f for f in frames if not f.startswith("process ")]
-        who = role(processes[-1]) if processes else "main"
+        who = role(processes[-1], python) if processes else "main"
         part = "native/idle (no Python frame)" if not python else "other Python"
         if python and any(w in python[-1] for w in WAITS):
             part = WAITING
