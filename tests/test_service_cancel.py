@@ -1,5 +1,6 @@
-"""Cancellation over a real server: when a client leaves, its queued items are dropped, the workers'
-CPU time stops growing within a few seconds, and the access log says 499."""
+"""Cancellation over a real server: when a client leaves, its queued items are dropped, the chunks its
+workers run stop after the item they are on (the workers' CPU time stops within about a second), and the
+access log says 499."""
 
 from __future__ import annotations
 
@@ -9,18 +10,26 @@ import socket
 import time
 from collections.abc import Iterator
 
+import httpx
 import pytest
 
 from conftest import Server, start_server
 
-ITEMS = 480  # x (1 + VAORA_MC_K=16) = 8,160 rollouts: under the budget, ~25 CPU-s of work
+MC_K = 128  # ~0.3 CPU-s per item: a 16-item chunk run to its end is ~5 CPU-s per worker
+ITEMS = 60  # x (1 + MC_K) = 7,740 rollouts: under the default budget of 8,192
+QUIET_WINDOW_S, QUIET_CPU_S = 0.25, 0.02  # "stopped": under 0.02 CPU-s in 0.25 s, all workers together
+STOP_WITHIN_S = 1.5  # the window must start this soon after the client left (an item is ~0.3 s)
 TICKS = os.sysconf("SC_CLK_TCK")
+COMPLETION = ("<scene_answer>[GREEN BALL] is at [CENTER] [128, 128] with size [20]</scene_answer>\n"
+              "<causal_actions_answer></causal_actions_answer>\n<placement_answer></placement_answer>\n"
+              "<action>[128, 40, 10]</action>")
 
 
 @pytest.fixture(scope="module")
 def leaving(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Server]:
     """A server of its own that logs each request and shows worker PIDs."""
-    srv = start_server(tmp_path_factory.mktemp("cancel"), VAORA_READYZ_DETAIL="1", VAORA_LOG_LEVEL="INFO")
+    srv = start_server(tmp_path_factory.mktemp("cancel"), VAORA_READYZ_DETAIL="1", VAORA_LOG_LEVEL="INFO",
+                       VAORA_MC_K=str(MC_K))
     yield srv
     srv.stop()
 
@@ -37,9 +46,9 @@ def _cpu_s(pids: list[int]) -> float:
 
 def test_a_client_that_leaves_stops_its_work(leaving: Server) -> None:
     pids = [w["pid"] for w in leaving.readyz()["workers"]]
-    items = [{"task_id": f"{i % 25:05d}:000", "expert": "mc",
-              "completion": f"<action>[{20 + i % 200}, {40 + i // 200 * 30}, 9]</action>"}
-             for i in range(ITEMS)]
+    tasks = httpx.get(leaving.url + "/tasks", params={"env": "phyre"}, timeout=10).json()["task_ids"]
+    # one action on many tasks: most are valid there, so each such item runs its 1 + MC_K rollouts
+    items = [{"task_id": tasks[i * 37], "expert": "mc", "completion": COMPLETION} for i in range(ITEMS)]
     body = json.dumps({"items": items}).encode()
     port = int(leaving.url.rsplit(":", 1)[1])
     sock = socket.create_connection(("127.0.0.1", port), timeout=30)
@@ -55,14 +64,14 @@ def test_a_client_that_leaves_stops_its_work(leaving: Server) -> None:
     while leaving.readyz()["queued"] > 0:
         assert time.monotonic() < left + 5, leaving.readyz()
         time.sleep(0.05)
-    # ... and the workers' CPU time stops growing: a 1 s window with under 0.1 CPU-s, within 5 s
+    # ... and the running chunks stop after their current item: the workers' CPU time stops growing
     while True:
         before, start = _cpu_s(pids), time.monotonic()
-        while time.monotonic() < start + 1:
-            time.sleep(0.1)
-        if _cpu_s(pids) - before < 0.1:
+        assert start < left + STOP_WITHIN_S, f"workers still busy {STOP_WITHIN_S} s after the client left"
+        while time.monotonic() < start + QUIET_WINDOW_S:
+            time.sleep(0.02)
+        if _cpu_s(pids) - before < QUIET_CPU_S:
             break
-        assert time.monotonic() < left + 5, "workers still busy 5 s after the client left"
     log_end = time.monotonic() + 10
     while True:
         lines = [line for line in leaving.log.read_text().splitlines() if "leaving-client" in line]

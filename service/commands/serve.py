@@ -50,6 +50,23 @@ def port_in_use(host: str, port: int) -> str | None:
     return None
 
 
+def silent_fallback(settings: Settings) -> str | None:
+    """Why serving would run PHYRE on the pybox2d fallback without being told to, or None.
+
+    The fallback is 99.7% faithful: serving it because the native core was not built would change every
+    reward with no sign of it, so it is served only when `VAORA_PHYRE_ENGINE=pybox2d` asks for it.
+    """
+    if "phyre" not in settings.env_names() or settings.phyre_engine:
+        return None
+    from sim.phyre.rollout import default_engine_name
+
+    if default_engine_name() == "native":
+        return None
+    return ("the native PHYRE core (phyre_native) is not installed, so PHYRE would run on the pybox2d "
+            "fallback; build it (`make install`, or `pip install ./native`) or set "
+            "VAORA_PHYRE_ENGINE=pybox2d to serve the fallback on purpose")
+
+
 def run(args: argparse.Namespace) -> int:
     """Print the settings, then serve until SIGINT/SIGTERM (finishing accepted work)."""
     import uvicorn
@@ -63,6 +80,10 @@ def run(args: argparse.Namespace) -> int:
         settings = settings_from(args)
     except ValidationError as exc:
         print(f"vaora serve: bad setting: {exc}", file=sys.stderr)
+        return 2
+    fallback = silent_fallback(settings)
+    if fallback:
+        print(f"vaora serve: refusing to start: {fallback}", file=sys.stderr)
         return 2
     busy = port_in_use(settings.host, settings.port)
     if busy:

@@ -126,6 +126,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         decoder.start()
         try:
             runtime.envs = await asyncio.to_thread(_load_envs, settings)
+            metrics.engines({name: env.engine_name for name, env in runtime.envs.items()})
         except Exception as exc:  # /readyz reports it; the server still answers
             runtime.load_error = f"loading envs failed: {type(exc).__name__}: {exc}"
             log.error(runtime.load_error)

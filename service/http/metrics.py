@@ -5,7 +5,7 @@ from __future__ import annotations
 from collections.abc import Callable, Iterator, Sequence
 from typing import Any
 
-from prometheus_client import CollectorRegistry, Counter, Histogram, generate_latest
+from prometheus_client import CollectorRegistry, Counter, Gauge, Histogram, generate_latest
 from prometheus_client.core import CounterMetricFamily, GaugeMetricFamily
 from prometheus_client.registry import Collector
 
@@ -64,6 +64,13 @@ class Metrics:
         self.cache_hits = Counter(
             "vaora_outcome_cache_hits", "Outcomes served from a worker's cache", registry=self.registry
         )
+
+    def engines(self, engines: dict[str, str]) -> None:
+        """Export the physics engine of each env (`vaora_engine_info{env, engine} 1`)."""
+        info = Gauge("vaora_engine_info", "The physics engine an env runs on (value 1)", ["env", "engine"],
+                     registry=self.registry)
+        for env, engine in sorted(engines.items()):
+            info.labels(env, engine).set(1)
 
     def watch_pool(self, stats: Callable[[], PoolStats]) -> None:
         """Export the pool's queue depth, workers and restarts at scrape time."""

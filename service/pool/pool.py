@@ -12,7 +12,6 @@ every caller (BrokenProcessPool).
 
 from __future__ import annotations
 
-import math
 import multiprocessing
 import threading
 import time
@@ -21,17 +20,20 @@ from concurrent.futures import Future
 from dataclasses import dataclass
 from typing import Any, Generic, TypeVar
 
+from service.pool.drain import DrainRate, retry_after
 from service.pool.fairqueue import FairQueue
-from service.pool.slots import (
+from service.pool.process import launch_process
+from service.pool.slots import Launcher, Supervisor, WorkerArgs, _Slot
+from service.pool.state import (
     ITEM_TIMEOUT,
     UNRESPONSIVE,
     WORKER_CRASHED,
-    Launcher,
-    Supervisor,
-    WorkerArgs,
-    _Slot,
+    PoolClosedError,
+    PoolConfig,
+    PoolStats,
+    QueueFullError,
+    WorkerState,
 )
-from service.pool.state import PoolClosedError, PoolConfig, PoolStats, QueueFullError, WorkerState
 
 __all__ = ["PoolClosedError", "PoolConfig", "PoolStats", "QueueFullError", "WorkerArgs", "WorkerPool", "WorkerState"]
 
@@ -39,7 +41,6 @@ P = TypeVar("P")
 R = TypeVar("R")
 
 SHUTTING_DOWN = "shutting_down"
-RETRY_AFTER_MAX_S = 60  # cap of the Retry-After estimate
 EWMA_ALPHA = 0.05  # weight of the newest item time in the running mean
 
 
@@ -48,6 +49,7 @@ class _Batch:
     future: Future
     results: list[Any]
     remaining: int
+    cancelled: bool = False  # its caller left: its items are dropped, not answered
 
 
 _Item = tuple[_Batch, int, Any]
@@ -75,7 +77,7 @@ class WorkerPool(Supervisor, Generic[P, R]):
         prepare: Callable[[list[P]], None] | None = None,
         launcher: Launcher | None = None,
     ) -> None:
-        self._launcher = launcher or self._launch_process
+        self._launcher = launcher or (lambda index, work: launch_process(self._ctx, index, work))
         self._fn = fn
         self._prepare = prepare
         self._error_value = error_value
@@ -89,6 +91,7 @@ class WorkerPool(Supervisor, Generic[P, R]):
         self._accepted = 0
         self._items_done = 0
         self._item_seconds = 0.01
+        self._drain = DrainRate()
         self._restarts: dict[str, int] = {WORKER_CRASHED: 0, ITEM_TIMEOUT: 0, UNRESPONSIVE: 0, "start_failed": 0}
         self._slots = [_Slot(i) for i in range(config.workers)]
         self._threads: list[threading.Thread] = []
@@ -134,7 +137,7 @@ class WorkerPool(Supervisor, Generic[P, R]):
                 raise QueueFullError(
                     f"queue full: {self._accepted} items waiting, limit {self._config.queue_limit} "
                     f"(VAORA_QUEUE_LIMIT)",
-                    self._retry_after_locked(),
+                    self._retry_after_locked(self._accepted + n - self._config.queue_limit),
                 )
             self._pending.push(batch, [(batch, i, payloads[i]) for i in order])
             self._accepted += n
@@ -142,15 +145,20 @@ class WorkerPool(Supervisor, Generic[P, R]):
         return future
 
     def cancel(self, future: Future) -> int:
-        """Drop the queued items of a submitted batch (its caller left); chunks already sent to a worker
-        finish (at most `chunk_items` items each) and their results are dropped. Returns items dropped."""
+        """Drop a submitted batch (its caller left): its queued items at once, and each of its chunks a
+        worker runs at that chunk's next item boundary (the item running finishes; its answer is dropped).
+        Returns the queued items dropped."""
         batch = getattr(future, "vaora_batch", None)
         if batch is None:
             return 0
         with self._work:
+            batch.cancelled = True
             dropped = self._pending.remove_lane(batch)
             self._accepted -= dropped
             batch.remaining -= dropped
+            for slot in self._slots:
+                if slot.chunk and slot.chunk[0][0] is batch:
+                    self._stop_chunk_locked(slot)
         future.cancel()
         return dropped
 
@@ -205,18 +213,28 @@ class WorkerPool(Supervisor, Generic[P, R]):
         with self._lock:
             return self._stopped.is_set() or (self._closing and not self._pending)
 
-    def _requeue(self, chunk: list[_Item]) -> None:
-        with self._work:
-            self._pending.put_back(chunk[0][0], chunk)
-            self._work.notify_all()
+    def _put_back_locked(self, items: list[_Item]) -> None:
+        """Items taken from one batch and not run go back to the front of its lane (dropped when it was
+        cancelled meanwhile). The caller holds the lock."""
+        if not items:
+            return
+        batch = items[0][0]
+        if batch.cancelled:
+            batch.remaining -= len(items)
+            self._accepted -= len(items)
+            return
+        self._pending.put_back(batch, items)
+        self._work.notify_all()
 
     def _deliver(self, item: _Item, result: Any) -> None:
         batch, index, _ = item
         with self._lock:
-            batch.results[index] = result
+            if not batch.cancelled:
+                batch.results[index] = result
             batch.remaining -= 1
             self._accepted -= 1
             self._items_done += 1
+            self._drain.record(time.monotonic())
             done = batch.remaining == 0
         if done and not batch.future.done():
             batch.future.set_result(batch.results)
@@ -225,6 +243,8 @@ class WorkerPool(Supervisor, Generic[P, R]):
         with self._lock:
             self._item_seconds += EWMA_ALPHA * (seconds - self._item_seconds)
 
-    def _retry_after_locked(self) -> int:
-        wait = self._accepted * self._item_seconds / max(1, len(self._slots))
-        return int(min(RETRY_AFTER_MAX_S, max(1, math.ceil(wait))))
+    def _retry_after_locked(self, excess: int) -> int:
+        """Seconds until `excess` more items have been answered: at the measured drain rate, else (nothing
+        answered lately) at the mean item time over the workers."""
+        fallback = len(self._slots) / self._item_seconds
+        return retry_after(excess, self._drain.per_second(time.monotonic()), fallback)

@@ -2,7 +2,7 @@
 feeds it chunks, and replaces it when it dies, hangs past an item's deadline or stops answering pings.
 
 `Supervisor` holds the slot threads' code; `WorkerPool` inherits it and owns the state it works on
-(the lock, the fair queue, the slots) and the delivery of results (`_deliver`, `_requeue`).
+(the lock, the fair queue, the slots) and the delivery of results (`_deliver`, `_put_back_locked`).
 """
 
 from __future__ import annotations
@@ -14,18 +14,15 @@ from dataclasses import dataclass, field
 from multiprocessing.connection import Connection
 from typing import Any
 
-from service.pool.worker import INTERNAL, PING, PONG, worker_main
+from service.pool.state import ITEM_TIMEOUT, UNRESPONSIVE, WORKER_CRASHED
+from service.pool.watchdog import Watchdog
+from service.pool.worker import INTERNAL, PING, PONG, Stopped
 
-WORKER_CRASHED = "worker_crashed"
-ITEM_TIMEOUT = "item_timeout"
-NOT_READY = "not_ready"
-UNRESPONSIVE = "unresponsive"
 RESPAWN_BACKOFF_S = (0.5, 1.0, 2.0, 5.0, 10.0)  # waits between failed starts of one slot
 IDLE_CHECK_S = 0.5  # how often an idle slot checks that its worker is still alive
 # An idle worker is asked to answer this often, so one that was stopped (SIGSTOP) or wedged while idle
 # shows as stuck in /readyz and is replaced at the item deadline, before any item is sent to it.
 PING_EVERY_S = 5.0
-WATCHDOG_PERIOD_S = 0.25  # how often deadlines are checked while a slot thread is blocked in send
 
 
 @dataclass(eq=False)
@@ -40,6 +37,10 @@ class _Slot:
     items_done: int = 0
     info: dict[str, Any] = field(default_factory=dict)
     last_error: str | None = None
+    chunk: list[Any] | None = None  # the chunk its worker holds (None: idle)
+    chunk_no: int = 0  # chunks sent to this worker, which counts them too (`PipeEnd.stop_chunk`)
+    at: int = 0  # the index in `chunk` whose answer is awaited
+    keep: int = 0  # chunk[keep:] went back to the queue (the worker was stuck): its answers are not used
 
 
 _Item = tuple[Any, int, Any]  # (its batch, its index in the batch, its payload)
@@ -48,15 +49,18 @@ _PING: Any = object()  # what `_take` returns when an idle worker is due a ping
 WorkerArgs = tuple[Any, Any, Any, tuple[Any, ...], Any]
 # Starts worker `index` with those; returns (process, connection): the process has pid, is_alive(),
 # kill(), join(timeout) and exitcode, the connection send(), poll(timeout), recv() and close(), with
-# EOFError/OSError once the worker is gone (as multiprocessing's Process and Connection do).
+# EOFError/OSError once the worker is gone (as multiprocessing's Process and Connection do). A connection
+# may also have `stop_chunk(n)` (`service.pool.process.PipeEnd`); without it a stopped chunk runs to its
+# end and the answers of the items nobody waits for any more are dropped.
 Launcher = Callable[[int, WorkerArgs], tuple[Any, Any]]
 
 
-class Supervisor:
+class Supervisor(Watchdog):
     """The slot threads and the watchdog of a `WorkerPool` (mixed into it; see the module docstring).
 
     They work on the pool's `_lock`/`_work` (its condition), `_pending` (the fair queue), `_slots`,
-    `_config`, `_restarts` and `_stopped`, and hand results back through its `_deliver` and `_requeue`.
+    `_config`, `_restarts` and `_stopped`, and hand results back through its `_deliver` and
+    `_put_back_locked`.
     """
 
     def _run_slot(self, slot: _Slot) -> None:
@@ -72,15 +76,6 @@ class Supervisor:
             self._serve(slot)
         self._stop_worker(slot)
 
-    def _launch_process(self, index: int, work: WorkerArgs) -> tuple[Any, Any]:
-        parent, child = self._ctx.Pipe(duplex=True)
-        process = self._ctx.Process(
-            target=worker_main, args=(child, *work), name=f"vaora-worker-{index}", daemon=True
-        )
-        process.start()
-        child.close()
-        return process, parent
-
     def _spawn(self, slot: _Slot) -> bool:
         work = (self._fn, self._error_value, self._initializer, self._initargs, self._prepare)
         try:
@@ -91,6 +86,7 @@ class Supervisor:
             return False
         with self._lock:
             slot.process, slot.conn, slot.ready, slot.kill_reason = process, parent, False, None
+            slot.chunk, slot.chunk_no = None, 0
         try:
             if not parent.poll(self._config.start_timeout_s):
                 raise TimeoutError(f"no ready signal within {self._config.start_timeout_s} s")
@@ -120,44 +116,61 @@ class Supervisor:
                 if chunk is not None:
                     self._note_idle_death(slot)
                 return
-            with self._lock:
-                slot.busy = True
-                slot.deadline = time.monotonic() + self._config.item_timeout_s
             try:
                 conn.send([payload for _, _, payload in chunk])
             except (EOFError, OSError):  # dead before it started this chunk: nothing ran, so nothing fails
                 # (a pipe to a dead process raises OSError; a Ray actor found dead only now, EOFError)
-                self._requeue(chunk)
+                with self._work:
+                    self._put_back_locked(chunk)
+                    self._end_chunk_locked(slot)
                 self._note_idle_death(slot)
                 return
-            except Exception as exc:  # not picklable: every item of the chunk fails, the worker is fine
+            except Exception as exc:  # not picklable, so nothing was sent: its items fail, the worker is fine
                 with self._lock:
-                    slot.busy = False
-                    slot.deadline = math.inf
+                    slot.chunk_no -= 1
+                    self._end_chunk_locked(slot)
                 for item in chunk:
                     self._deliver(item, self._error_value(INTERNAL, f"cannot send item: {exc}"))
                 continue
-            for k, item in enumerate(chunk):
-                started = time.monotonic()
-                with self._lock:
-                    slot.deadline = started + self._config.item_timeout_s
-                try:
-                    arrived = conn.poll(max(0.0, slot.deadline - time.monotonic()))
-                    result = conn.recv() if arrived else None
-                except (EOFError, OSError):
-                    arrived, result = None, None
-                if not arrived:
-                    if arrived is False:
-                        slot.kill_reason = slot.kill_reason or ITEM_TIMEOUT
-                    self._fail_and_requeue(slot, chunk, k)
-                    return
-                self._record_time(time.monotonic() - started)
-                with self._lock:
-                    slot.items_done += 1
-                self._deliver(item, result)
+            if not self._run_chunk(slot, conn, chunk):
+                return
+
+    def _run_chunk(self, slot: _Slot, conn: Connection, chunk: list[_Item]) -> bool:
+        """Deliver each answer as the worker sends it, until the chunk ends (all answered, or the worker
+        stopped it); False when the worker died or missed a deadline (it was replaced)."""
+        received = 0
+        while received < len(chunk):
+            started = time.monotonic()
             with self._lock:
-                slot.busy = False
-                slot.deadline = math.inf
+                slot.at = received
+                slot.deadline = started + self._config.item_timeout_s
+            try:
+                arrived = conn.poll(max(0.0, slot.deadline - time.monotonic()))
+                result = conn.recv() if arrived else None
+            except (EOFError, OSError):
+                arrived, result = None, None
+            if not arrived:
+                if arrived is False:
+                    slot.kill_reason = slot.kill_reason or ITEM_TIMEOUT
+                self._fail_and_requeue(slot, chunk, received)
+                return False
+            if isinstance(result, Stopped):
+                break
+            self._record_time(time.monotonic() - started)
+            with self._lock:
+                mine = received < slot.keep  # else it went back to the queue; its other run answers it
+                slot.items_done += mine
+            if mine:
+                self._deliver(chunk[received], result)
+            received += 1
+        with self._work:
+            self._put_back_locked(chunk[received : slot.keep])  # stopped early: what it never started
+            self._end_chunk_locked(slot)
+        return True
+
+    def _end_chunk_locked(self, slot: _Slot) -> None:
+        slot.busy, slot.chunk = False, None
+        slot.deadline = math.inf
 
     def _take(self, slot: _Slot) -> list[_Item] | None:
         """The next chunk (a share of the queue, at most `chunk_items`); None: drained; []: worker died;
@@ -173,7 +186,11 @@ class Supervisor:
                     return _PING
                 self._work.wait(IDLE_CHECK_S)
             share = math.ceil(len(self._pending) / max(1, len(self._slots)))
-            return self._pending.take(max(1, min(self._config.chunk_items, share)))
+            chunk = self._pending.take(max(1, min(self._config.chunk_items, share)))
+            # Taken and owned in one step, so a cancel finds each item either queued or held by a slot.
+            slot.chunk, slot.chunk_no, slot.at, slot.keep = chunk, slot.chunk_no + 1, 0, len(chunk)
+            slot.busy, slot.deadline = True, time.monotonic() + self._config.item_timeout_s
+            return chunk
 
     def _ping(self, slot: _Slot, conn: Connection) -> bool:
         """Ask an idle worker to answer within the item deadline; one that does not is replaced."""
@@ -223,8 +240,8 @@ class Supervisor:
         with self._work:
             self._restarts[reason] = self._restarts.get(reason, 0) + 1
             slot.last_error = f"{reason} (exit code {code})"
-            self._pending.put_back(chunk[k][0], chunk[k + 1 :])
-            self._work.notify_all()
+            self._put_back_locked(chunk[k + 1 : slot.keep])
+            self._end_chunk_locked(slot)
         if reason == ITEM_TIMEOUT:
             message = (
                 f"the worker did not finish this item within {self._config.item_timeout_s:g} s "
@@ -233,37 +250,6 @@ class Supervisor:
         else:
             message = f"the worker running this item died (exit code {code}); it was replaced"
         self._deliver(chunk[k], self._error_value(reason, message))
-
-    def _watchdog(self) -> None:
-        """Kill a worker past its deadline even when its slot thread is blocked writing to it."""
-        while not self._stopped.wait(WATCHDOG_PERIOD_S):
-            now = time.monotonic()
-            self._fail_if_no_workers(now)
-            for slot in self._slots:
-                with self._lock:
-                    late = slot.busy and now > slot.deadline + WATCHDOG_PERIOD_S
-                    if late:
-                        slot.kill_reason = ITEM_TIMEOUT
-                if late:
-                    self._kill(slot, join=False)
-
-    def _fail_if_no_workers(self, now: float) -> None:
-        """Fail queued items once no worker has been able to start for the start timeout."""
-        with self._lock:
-            if any(slot.ready for slot in self._slots):
-                self._last_ready = now
-                return
-            if now - self._last_ready <= self._config.start_timeout_s or not self._pending:
-                return
-            stranded = self._pending.drain()
-            reason = next((s.last_error for s in self._slots if s.last_error), "workers not started")
-        for item in stranded:
-            self._deliver(
-                item,
-                self._error_value(
-                    NOT_READY, f"no worker could start within {self._config.start_timeout_s:g} s ({reason})"
-                ),
-            )
 
     def _stop_worker(self, slot: _Slot) -> None:
         if slot.conn is not None:

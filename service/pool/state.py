@@ -8,6 +8,15 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
+# A worker busy on one item past this share of the item deadline is stuck (stopped, wedged, or on a
+# pathological item): /readyz says so, and the items of its chunk it has not started go to the others.
+STUCK_FRACTION = 0.5
+# Why a worker was replaced (the error code of the item it was on, and a restart reason).
+WORKER_CRASHED = "worker_crashed"
+ITEM_TIMEOUT = "item_timeout"
+NOT_READY = "not_ready"
+UNRESPONSIVE = "unresponsive"
+
 
 class QueueFullError(Exception):
     """The pool holds `queue_limit` items already; `retry_after` is a wait estimate in seconds."""

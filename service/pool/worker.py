@@ -16,6 +16,14 @@ INTERNAL = "internal"  # error code of an item whose function raised (a bug) or 
 PING, PONG = "ping", "pong"  # an idle worker's liveness check: the pool sends PING, the worker answers PONG
 
 
+class Stopped:
+    """What a worker answers in place of a chunk's remaining items once the pool stopped the chunk (its
+    caller left, or its unstarted items went to another worker): the chunk ends there."""
+
+
+STOPPED = Stopped()
+
+
 def worker_main(
     conn: Connection,
     fn: Callable[[Any], Any],
@@ -23,6 +31,7 @@ def worker_main(
     initializer: Callable[..., dict[str, Any] | None] | None,
     initargs: tuple[Any, ...],
     prepare: Callable[[list[Any]], None] | None = None,
+    stop_flag: Any = None,
 ) -> None:
     """A worker process: preload, say ready (or why not), then answer each chunk one result per item.
 
@@ -33,12 +42,15 @@ def worker_main(
         initializer: preloads the process; its dict is reported with the ready signal.
         initargs: arguments of `initializer`.
         prepare: called with each chunk before its items (batching across them); failures are ignored.
+        stop_flag: a shared integer the pool sets to n to stop its nth chunk (counting from 1) at the next
+            item boundary; the worker then answers STOPPED for the rest of it.
     """
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C reaches the whole group; the parent drains us
     kind, info = preload(initializer, initargs)
     conn.send((kind, info))
     if kind != "ready":  # reported; the slot retries with a back-off
         return
+    chunks = 0
     while True:
         try:
             chunk = conn.recv()
@@ -49,7 +61,9 @@ def worker_main(
         if chunk == PING:
             conn.send(PONG)
             continue
-        for result in answers(chunk, fn, error_value, prepare):
+        chunks += 1
+        stop = None if stop_flag is None else (lambda n=chunks: stop_flag.value >= n)
+        for result in answers(chunk, fn, error_value, prepare, stop):
             try:
                 conn.send(result)
             except (EOFError, OSError):
@@ -74,14 +88,21 @@ def answers(
     fn: Callable[[Any], Any],
     error_value: Callable[[str, str], Any],
     prepare: Callable[[list[Any]], None] | None = None,
+    stop: Callable[[], bool] | None = None,
 ) -> Iterator[Any]:
-    """One result per item of a chunk, in order: `prepare` first, then `fn` on each (errors as values)."""
+    """One result per item of a chunk, in order: `prepare` first, then `fn` on each (errors as values).
+
+    `stop()` is asked before each item; once it is true the chunk ends with one STOPPED answer.
+    """
     if prepare is not None:
         try:
             prepare(chunk)
         except Exception:  # an optimisation only: the items still run one by one
             pass
     for payload in chunk:
+        if stop is not None and stop():
+            yield STOPPED
+            return
         try:
             yield fn(payload)
         except Exception as exc:  # a bug in fn: still one answer for the item

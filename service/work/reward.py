@@ -60,8 +60,11 @@ def outcome_value(outcome: Any, action: Any = None, space: str | None = None) ->
     `action_space` the space `action` was read in and, for an out-of-range action, `action_space_hint`."""
     from sim.action_spaces import other_space_hint
 
+    import sim
+
     value = outcome.to_dict()
     value["status"] = value["action_status"]
+    value["engine"] = getattr(sim.get(outcome.env), "engine_name", None)
     if space is not None:
         value["action_space"] = space
         if outcome.invalid_reason == "out_of_range":

@@ -8,7 +8,7 @@ from importlib import resources
 from sim import render
 from sim.outcome import Outcome
 from sim.phyre.actions import ACTION_SPACES, map_action
-from sim.phyre.rollout import ball_body, make_engine, outcome_of, run, simulate
+from sim.phyre.rollout import ball_body, default_engine_name, make_engine, outcome_of, run, simulate
 from sim.phyre.tasks import all_task_ids, load_scene, split_names, split_task_ids
 from sim.replay import Replay
 from sim.scene import Body, Scene
@@ -24,7 +24,7 @@ class PhyreEnvironment:
 
     def __init__(self, engine: str | None = None) -> None:
         """`engine`: "native" or "pybox2d" (`sim.phyre.rollout.ENGINES`); None: the native core when installed."""
-        self.engine_name = engine
+        self.engine_name = engine or default_engine_name()  # what runs, named (never silent)
         self._engine = None if engine is None else make_engine(engine)
 
     def task_ids(self, split: str | None = None) -> tuple[str, ...]:

@@ -17,16 +17,19 @@ MAX_STEPS = 1000  # kMaxSteps, `src/simulator/task_utils.h:35`
 ENGINES = ("native", "pybox2d")
 
 
+def default_engine_name() -> str:
+    """The engine used when none is named: "native" when the native core is installed, else "pybox2d"."""
+    try:
+        import phyre_native  # noqa: F401
+    except ImportError:
+        return "pybox2d"
+    return "native"
+
+
 def make_engine(name: str | None = None) -> Engine:
     """"native" (PHYRE's own Box2D in C++, the default when installed) or "pybox2d" (the reference
     re-creation on PyPI `box2d`, the fallback)."""
-    if name is None:
-        try:
-            import phyre_native  # noqa: F401
-        except ImportError:
-            name = "pybox2d"
-        else:
-            name = "native"
+    name = name or default_engine_name()
     if name == "native":
         from sim.phyre.native import NativeEngine
 

@@ -8,6 +8,7 @@ from service.http.deps import Runtime, RuntimeDep
 from service.http.metrics import CONTENT_TYPE
 from service.http.middleware import _bearer_ok as bearer_ok  # one constant-time check for every route
 from service.http.schemas import HealthOut, LimitsOut, ReadyOut, WorkerOut
+from service.pool.state import STUCK_FRACTION
 from service.registry import catalog, experts
 from service.registry.experts import LEARNED
 
@@ -18,6 +19,11 @@ router = APIRouter(tags=["health"])
 async def healthz() -> HealthOut:
     """200 while the process serves HTTP."""
     return HealthOut(status="ok")
+
+
+def engines_of(runtime: Runtime) -> dict[str, str]:
+    """The physics engine each served env runs on (the server's envs are built as the workers' are)."""
+    return {name: str(getattr(env, "engine_name", "") or "") for name, env in runtime.envs.items()}
 
 
 def readiness(runtime: Runtime, detail: bool = True) -> ReadyOut:
@@ -58,9 +64,9 @@ def readiness(runtime: Runtime, detail: bool = True) -> ReadyOut:
             )
     if not detail:
         expert = {name: "ok" if state == "ok" else "not_loaded" for name, state in expert.items()}
-    # A worker past half its item deadline is stuck (stopped, or on a pathological item): the pool still
-    # serves with the others, so that is degraded; with every worker stuck it is not ready.
-    stuck_after = runtime.settings.item_timeout_s / 2
+    # A stuck worker (past half its item deadline: stopped, or on a pathological item) has handed its
+    # unstarted items to the others, which still serve: degraded; with every worker stuck, not ready.
+    stuck_after = runtime.settings.item_timeout_s * STUCK_FRACTION
     stuck = [w for w in stats.workers if w.busy_s > stuck_after]
     for w in stuck:
         who = f"slot {w.slot} (pid {w.pid})" if detail else f"slot {w.slot}"
@@ -90,6 +96,7 @@ def readiness(runtime: Runtime, detail: bool = True) -> ReadyOut:
         reasons=reasons,
         workers=workers,
         tasks=tasks,
+        engines=engines_of(runtime),
         expert=expert,
         queued=stats.queued,
         in_flight=stats.in_flight,

@@ -164,10 +164,11 @@ class OutcomeIn(_In):
     placements: Annotated[list[PlacementIn], Field(max_length=MAX_OUTCOME_OBJECTS + 1)] = []
     first_contact_index: Index | None = None
     p_success: Annotated[float, Field(ge=0, le=1)] | None = None
-    # What /simulate adds to an outcome (the space it read, a hint), accepted so that its answer can be
-    # posted back as it came; neither is read.
+    # What /simulate adds to an outcome (the space it read, a hint, the engine), accepted so that its
+    # answer can be posted back as it came; none is read.
     action_space: Name | None = None
     action_space_hint: Annotated[str, Field(max_length=1000)] | None = None
+    engine: Name | None = None  # the engine that ran it (also /simulate's), not read
 
     @model_validator(mode="after")
     def _bounded_cost(self) -> OutcomeIn:

@@ -58,6 +58,7 @@ class OutcomeOut(BaseModel):
     events: list[dict[str, Any]]
     placements: list[dict[str, Any]]
     first_contact_index: int | None
+    engine: str | None = None  # the physics engine that ran it (null for a caller's outcome)
 
 
 def _entries_of(model: str) -> Any:
@@ -204,6 +205,7 @@ class ReadyOut(BaseModel):
     reasons: list[str]
     workers: list[WorkerOut]
     tasks: dict[str, int]
+    engines: dict[str, str]  # the physics engine each env runs on (e.g. phyre: native or pybox2d)
     expert: dict[str, str]
     queued: int
     in_flight: int
