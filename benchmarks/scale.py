@@ -26,7 +26,24 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path[:0] = [str(ROOT), str(ROOT / "tests")]
 
-from service.commands.simulate import _error_value, _line_key, simulate_line  # noqa: E402
+from service.commands.jsonl import line_job  # noqa: E402
+from service.http.app import build_pool, worker_spec  # noqa: E402
+from service.http.schemas import SimulateItemIn  # noqa: E402
+from service.settings import Settings  # noqa: E402
+from service.work import SimulateJob, init_worker, pool_error, prepare_chunk, run_job  # noqa: E402
+
+
+def _job(line: str) -> SimulateJob:
+    """`vaora simulate`'s job for one line (`service.commands.simulate`)."""
+
+    def job(item: SimulateItemIn) -> SimulateJob:
+        return SimulateJob(item.env, item.task_id, tuple(item.action), item.action_space, item.tool)
+
+    return line_job(line, SimulateItemIn, job)
+
+
+def _key(job: SimulateJob) -> tuple[str, str]:
+    return (job.env, job.task_id or "")
 
 
 def _lines(n: int, seed: int) -> list[str]:
@@ -47,15 +64,13 @@ class _Bar:
 
 def _local(lines: list[str], warm: list[str]) -> float:
     """Items per second on the local WorkerPool, one worker process."""
-    from service.pool.pool import WorkerPool
-    from service.pool.state import PoolConfig
-
-    pool = WorkerPool(simulate_line, _error_value, PoolConfig(1, 60.0, 120.0, len(lines) + len(warm), 64))
+    pool = build_pool(Settings(workers=1, queue_limit=max(4096, len(lines) + len(warm))), expert=False)
     pool.start()
     try:
-        pool.submit(warm).result()
+        pool.submit([_job(line) for line in warm]).result()
         started = time.perf_counter()
-        pool.submit(lines, [_line_key(line) for line in lines]).result()
+        jobs = [_job(line) for line in lines]
+        pool.submit(jobs, [_key(job) for job in jobs]).result()
         return len(lines) / (time.perf_counter() - started)
     finally:
         pool.close()
@@ -65,16 +80,16 @@ def _ray(address: str, lines: list[str], warm: list[str]) -> float:
     """Items per second through the Ray batch runner on the cluster at `address`."""
     from service.pool import ray_batch
 
-    work = ray_batch.Work(simulate_line, _error_value)
+    work = ray_batch.Work(run_job, pool_error, init_worker, (worker_spec(Settings(), False),), prepare_chunk)
     out: list[object] = []
 
     def run(batch: list[str]) -> None:
         ray_batch.run_lines(
             batch,
             lambda _line, result: out.append(result),
-            to_job=str,
+            to_job=_job,
             is_job=lambda _: True,
-            key=_line_key,
+            key=_key,
             work=work,
             address=address,
             bar=_Bar(),
