@@ -21,7 +21,7 @@ from service.http.edge import decode
 from service.errors import ItemError, from_sim_error, item_error
 from service.http.routes.common import run_items
 from service.http.schemas.feedback import MAX_ATTEMPTS, AttemptIn
-from service.http.schemas.requests import Expert, ExpertSplit, Name, Reward, RewardConfigIn, TaskId, _In
+from service.http.schemas.requests import Expert, ExpertSplit, Name, Reward, RewardConfigIn, TaskId, StrictIn
 from service.sessions import Episode, EpisodeSpec, SessionError, SessionStore
 from service.http.strict import validate
 from service.vaora.episode import DEFAULT_DISCOUNT
@@ -32,7 +32,7 @@ DEFAULT_MAX_ATTEMPTS = 3
 OPTION_FIELDS = ("expert", "expert_split", "reward", "config", "discount", "frames")  # /feedback's
 
 
-class EpisodeIn(_In):
+class EpisodeIn(StrictIn):
     """How to start an episode: a named task, or a random one of `split` (all tasks when None)."""
 
     env: Name = "phyre"

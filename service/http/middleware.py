@@ -58,14 +58,15 @@ def _is_json(media_type: str) -> bool:
     return media_type in JSON_TYPES or (media_type.startswith("application/") and media_type.endswith("+json"))
 
 
-def _host_name(headers: dict[bytes, bytes]) -> str:
+def host_name(headers: dict[bytes, bytes]) -> str:
+    """The request's Host, lower-cased, without its port (an IPv6 literal without its brackets)."""
     host = headers.get(b"host", b"").decode("latin-1").strip().lower()
     if host.startswith("["):  # [::1]:8000
         return host[1 : host.find("]")] if "]" in host else host
     return host.rsplit(":", 1)[0] if host.count(":") == 1 else host
 
 
-def _bearer_ok(headers: dict[bytes, bytes], keys: tuple[bytes, ...]) -> bool:
+def bearer_ok(headers: dict[bytes, bytes], keys: tuple[bytes, ...]) -> bool:
     """Constant-time check of `Authorization: Bearer <key>` against every key (no early exit)."""
     scheme, _, token = headers.get(b"authorization", b"").partition(b" ")
     token = token.strip() if scheme.lower() == b"bearer" else b""
@@ -189,12 +190,12 @@ class EdgeMiddleware:
 
     def _refusal(self, scope: Scope, headers: dict[bytes, bytes]) -> ItemError | None:
         """Why the request is refused before its handler runs (host, auth, media type), or None."""
-        if self.hosts is not None and _host_name(headers) not in self.hosts:
-            return item_error("invalid_host", "host", f"host: {_host_name(headers)[:64]!r} is not served "
+        if self.hosts is not None and host_name(headers) not in self.hosts:
+            return item_error("invalid_host", "host", f"host: {host_name(headers)[:64]!r} is not served "
                               f"(VAORA_ALLOWED_HOSTS: {', '.join(self.hosts)})")
         path = scope.get("path", "")
         if self.keys and not any(path == p or path.startswith(p + "/") for p in OPEN_PATHS):
-            if not _bearer_ok(headers, self.keys):
+            if not bearer_ok(headers, self.keys):
                 return _auth_refusal(headers)
         if scope.get("method") == "POST" and not _is_json(_media_type(headers)):
             given = _media_type(headers) or "none"

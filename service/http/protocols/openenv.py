@@ -19,12 +19,12 @@ from service.http import episodes
 from service import logging as service_logging
 from service.http.deps import RuntimeDep, read_body
 from service.errors import RETRYABLE_CODES, ItemError, ServiceError, item_error
-from service.http.middleware import _bearer_ok, _host_name
+from service.http.middleware import bearer_ok, host_name
 from service.http.routes.common import ERROR_RESPONSES
 from service.http.routes.health import readiness
 from service.http.schemas import ErrorEnvelope
 from service.http.schemas.feedback import AttemptIn
-from service.http.schemas.requests import _In
+from service.http.schemas.requests import StrictIn
 from service.sessions import Episode, SessionError, SessionStore
 from service.http.strict import validate
 
@@ -54,7 +54,7 @@ def _body(example: dict[str, Any], description: str) -> dict[str, Any]:
         "schema": {"type": "object"}, "example": example}}}}
 
 
-class StepIn(_In):
+class StepIn(StrictIn):
     """`POST /step`: openenv-core's StepRequest plus the `episode_id` an HTTP client carries."""
 
     action: dict[str, Any]
@@ -170,11 +170,11 @@ def _refusal(websocket: WebSocket) -> ItemError | None:
     settings = websocket.app.state.runtime.settings
     headers = {k.lower(): v for k, v in websocket.scope.get("headers") or ()}
     hosts = settings.host_allow_list()
-    if hosts is not None and _host_name(headers) not in hosts:
-        return item_error("invalid_host", "host", f"host: {_host_name(headers)[:64]!r} is not served "
+    if hosts is not None and host_name(headers) not in hosts:
+        return item_error("invalid_host", "host", f"host: {host_name(headers)[:64]!r} is not served "
                           f"(VAORA_ALLOWED_HOSTS)")
     keys = tuple(key.encode() for key in settings.api_keys())
-    if keys and not _bearer_ok(headers, keys):
+    if keys and not bearer_ok(headers, keys):
         return item_error("unauthorized", "authorization",
                           "authorization: send 'Authorization: Bearer <key>' (VAORA_API_KEY)")
     return None

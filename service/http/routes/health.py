@@ -6,7 +6,7 @@ from fastapi import APIRouter, Request, Response
 
 from service.http.deps import Runtime, RuntimeDep
 from service.http.metrics import CONTENT_TYPE
-from service.http.middleware import _bearer_ok as bearer_ok  # one constant-time check for every route
+from service.http.middleware import bearer_ok  # one constant-time check for every route
 from service.http.schemas import HealthOut, LimitsOut, ReadyOut, WorkerOut
 from service.registry import catalog, experts
 from service.registry.experts import LEARNED

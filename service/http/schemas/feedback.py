@@ -15,7 +15,7 @@ from service.http.schemas.requests import (
     Reward,
     RewardConfigIn,
     TaskId,
-    _In,
+    StrictIn,
 )
 from service.http.schemas.responses import OutcomeOut, RewardOut
 from service.vaora.episode import DEFAULT_DISCOUNT
@@ -28,7 +28,7 @@ FEEDBACK_EXAMPLE = {"env": "phyre", "task_id": "00000:000", "expert": "sim",
                                  {"completion": COMPLETION_EXAMPLE}]}
 
 
-class AttemptIn(_In):
+class AttemptIn(StrictIn):
     """One attempt: a completion (scored like a `/reward` item) or a bare action, never both."""
 
     completion: str | None = None
@@ -45,7 +45,7 @@ class AttemptIn(_In):
         return self
 
 
-class FeedbackItemIn(_In):
+class FeedbackItemIn(StrictIn):
     """An episode so far: its task, its attempts in order; the last attempt is fed back."""
 
     model_config = ConfigDict(json_schema_extra={"examples": [FEEDBACK_EXAMPLE]})

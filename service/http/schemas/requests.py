@@ -62,11 +62,13 @@ COMPLETION_EXAMPLE = (
 REWARD_EXAMPLE = {"env": "phyre", "task_id": "00000:000", "completion": COMPLETION_EXAMPLE, "expert": "sim"}
 
 
-class _In(BaseModel):
+class StrictIn(BaseModel):
+    """The base of every request body: unknown fields, coercion, NaN/inf refused; frozen once parsed."""
+
     model_config = ConfigDict(extra="forbid", strict=True, allow_inf_nan=False, frozen=True)
 
 
-class SimulateItemIn(_In):
+class SimulateItemIn(StrictIn):
     """One action to simulate. `action_space` defaults to the env's first (PHYRE: normalized)."""
 
     model_config = ConfigDict(json_schema_extra={"examples": [SIMULATE_EXAMPLE]})
@@ -79,7 +81,7 @@ class SimulateItemIn(_In):
     render: Literal["gif"] | None = None
 
 
-class RewardConfigIn(_In):
+class RewardConfigIn(StrictIn):
     """Overrides of `service.vaora.RewardConfig` (docs/reward.md); omitted fields keep the defaults."""
 
     w_grounding: Annotated[float, Field(ge=0, le=1000)] | None = None
@@ -93,7 +95,7 @@ class RewardConfigIn(_In):
     max_completion_chars: Annotated[int, Field(ge=1, le=100_000_000)] | None = None
 
 
-class ObjectIn(_In):
+class ObjectIn(StrictIn):
     """An outcome object, image pixels."""
 
     name: Name
@@ -113,7 +115,7 @@ class ObjectIn(_In):
                            self.label or "", self.index)
 
 
-class ActionIn(_In):
+class ActionIn(StrictIn):
     """The executed action, image pixels."""
 
     x: Finite
@@ -122,7 +124,7 @@ class ActionIn(_In):
     tool: Name | None = None
 
 
-class EventIn(_In):
+class EventIn(StrictIn):
     """A collision or chain event."""
 
     subject: Name
@@ -141,7 +143,7 @@ class EventIn(_In):
     verbs: Annotated[list[Label], Field(max_length=16)] | None = None
 
 
-class PlacementIn(_In):
+class PlacementIn(StrictIn):
     """Where the action object sits relative to a reference."""
 
     reference: Name
@@ -149,7 +151,7 @@ class PlacementIn(_In):
     index: Index | None = None
 
 
-class OutcomeIn(_In):
+class OutcomeIn(StrictIn):
     """A caller's own outcome (docs/outcome.md); `p_success` is the gate unless `expert` is given."""
 
     env: Name = "phyre"
@@ -206,7 +208,7 @@ class OutcomeIn(_In):
         )
 
 
-class RewardItemIn(_In):
+class RewardItemIn(StrictIn):
     """One completion to score: with `task_id` (simulated by the service) or with the caller's `outcome`."""
 
     model_config = ConfigDict(json_schema_extra={"examples": [REWARD_EXAMPLE]})
@@ -228,7 +230,7 @@ class RewardItemIn(_In):
         return self
 
 
-class DqnIn(_In):
+class DqnIn(StrictIn):
     """Many actions on one task; the expert's p_success for each, and optionally the best `top_k`."""
 
     model_config = ConfigDict(
@@ -254,7 +256,7 @@ class DqnIn(_In):
     expert_split: ExpertSplit | None = None
 
 
-class GetRewardIn(_In):
+class GetRewardIn(StrictIn):
     """OpenRLHF's remote reward model request: `query` = prompt + response; the task in `labels`.
 
     A label is a task id (`"00000:000"`, env phyre), `"env/task_id"`, or an object
