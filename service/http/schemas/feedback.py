@@ -95,6 +95,7 @@ class FeedbackOut(BaseModel):
     outcome: OutcomeOut | None
     reward: RewardOut | dict[str, Any] | None
     episode: EpisodeOut | None
+    action_space: str  # the space the latest attempt's action was read in
 
 
 class FeedbackBatchOut(BaseModel):

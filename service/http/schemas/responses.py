@@ -58,6 +58,8 @@ class OutcomeOut(BaseModel):
     events: list[dict[str, Any]]
     placements: list[dict[str, Any]]
     first_contact_index: int | None
+    action_space: str | None = None  # the space the action was read in, when an action was read
+    action_space_hint: str | None = None  # an out_of_range action that is in range in the other space
 
 
 def _entries_of(model: str) -> Any:
@@ -102,6 +104,8 @@ class RewardOut(BaseModel):
     invalid_reason: str | None
     expert: str
     expert_split: str | None = None  # which shipped learned expert, when expert is "dqn" or "hybrid"
+    action_space: str  # the space the action was read in (a completion's <action>: "pixel")
+    action_space_hint: str | None = None  # an out_of_range action that is in range in the other space
 
 
 class RewardBatchOut(BaseModel):
