@@ -123,8 +123,8 @@ class Settings(BaseSettings):
     max_header_bytes: int = Field(64 * 1024, ge=1024)
     """A request line and headers past this many bytes get 431 (the connection closes)."""
     max_rollouts_per_request: int = Field(8192, ge=1)
-    """Rollouts one request may cost (1 per simulated item, 1 + K per Monte-Carlo or hybrid item); past
-    it 413 before anything is queued."""
+    """Rollouts one request may cost (1 per simulated item or PNG, 169 per GIF, 1 + K per Monte-Carlo or
+    hybrid item); past it 413 before anything is queued."""
     readyz_detail: bool = False
     """With no API key set, `/readyz` shows worker PIDs and error text (debugging); with a key set they
     are shown to a caller with a valid key only."""

@@ -19,6 +19,7 @@ from service.settings import Settings
 
 KEYS = ("first-key", "second-key")
 DEADLINE_S = 1.0
+BUDGET = 100  # rollouts per request: a PNG (1) fits, a GIF (1 + a rollout's worth per frame) does not
 
 
 @pytest.fixture(scope="module")
@@ -27,6 +28,7 @@ def guarded() -> Iterator[str]:
     settings = Settings(
         workers=1, envs="phyre", expert="sim", expert_split="full", api_key=",".join(KEYS),
         allowed_hosts="127.0.0.1", body_timeout_s=DEADLINE_S, graceful_timeout_s=1, log_level="WARNING",
+        max_rollouts_per_request=BUDGET,
     )
     app = create_app(settings)
 
@@ -68,6 +70,20 @@ def test_bearer_auth_with_any_of_the_keys(guarded: str) -> None:
         assert response.status_code == 422 and response.json()["error"]["field"] == "task_id"
     assert httpx.get(guarded + "/healthz").status_code == 200  # health stays open
     assert httpx.get(guarded + "/docs").status_code == 200
+
+
+def test_pictures_are_behind_the_key_and_priced_by_frames(guarded: str) -> None:
+    gif, png = "/simulate.gif?task_id=00000:000&action=0.5,0.5,0.5", "/tasks/phyre/00000:000/image.png"
+    for path in (gif, png):  # any web page could embed these: with a key set they need it
+        assert httpx.get(guarded + path).status_code == 401
+    refused = httpx.get(guarded + gif, headers=_auth(KEYS[0]), timeout=60)
+    assert refused.status_code == 413, refused.text[:300]
+    assert "VAORA_MAX_ROLLOUTS_PER_REQUEST" in refused.json()["error"]["message"]
+    posted = httpx.post(guarded + "/simulate", headers=_auth(KEYS[0]), timeout=60,
+                        json={"task_id": "00000:000", "action": [0.5, 0.5, 0.5], "render": "gif"})
+    assert posted.status_code == 413 and posted.json()["error"]["code"] == "limit_exceeded"
+    image = httpx.get(guarded + png, headers=_auth(KEYS[0]), timeout=60)
+    assert image.status_code == 200 and image.content[:4] == b"\x89PNG"
 
 
 def test_hosts_outside_the_allow_list_are_refused(guarded: str) -> None:

@@ -10,10 +10,11 @@ from __future__ import annotations
 import base64
 from typing import Any
 
-from service.errors import ItemError
+from service.errors import ItemError, from_sim_error
 from service.vaora.episode import episode_reward
 from service.work.jobs import Done, FeedbackJob
 from service.work.reward import COMPLETION_SPACE, outcome_value, reward_value, score_job
+from sim.errors import SimError
 from sim.narration import feedback
 
 
@@ -55,7 +56,10 @@ def run_feedback(job: FeedbackJob) -> Done | ItemError:
         value.update(text=f"Your <action> could not be used ({why}); nothing was simulated.",
                      frames=[], outcome=None, status=None)
         return Done(value, rollouts=rollouts, cache_hits=hits)
-    replay = env.replay(job.task_id, action, space, tool)
+    try:
+        replay = env.replay(job.task_id, action, space, tool)
+    except SimError as exc:  # the latest attempt's own action: named at its place in the episode
+        return from_sim_error(exc).at(f"attempts.{len(job.attempts) - 1}")
     said = feedback(replay, space)
     outcome = outcome_value(replay.outcome, action, space)  # as /simulate answers it
     value.update(text=said.text, outcome=outcome, status=outcome["action_status"], frames=[

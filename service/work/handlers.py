@@ -15,7 +15,7 @@ from service.work.craft import run_craft_reward
 from service.work.feedback import run_feedback
 from service.work.gate import ExpertUnavailableError
 from service.work.jobs import Done, DqnJob, RenderJob, SimulateJob
-from service.work.reward import outcome_value, run_reward
+from service.work.reward import expert_rollouts, outcome_value, run_reward
 from service.work.state import outcome_of, worker_state
 
 
@@ -75,7 +75,7 @@ def _dqn(job: DqnJob) -> Done | ItemError:
             {"index": int(i), "action": job.actions[int(i)].tolist(), "p_success": float(p[int(i)])}
             for i in order
         ]
-    return Done(value)
+    return Done(value, rollouts=expert_rollouts(job.expert, len(job.actions)))
 
 
 

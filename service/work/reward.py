@@ -47,6 +47,13 @@ def prepare_chunk(jobs: list[Any]) -> None:
             continue
 
 
+def expert_rollouts(choice: ExpertChoice, actions: int) -> int:
+    """Rollouts the chosen expert ran for `actions` actions (K each for Monte-Carlo and hybrid, else 0)."""
+    kind = experts.EXPERTS.get(choice.name)
+    setting = None if kind is None else kind.rollouts
+    return 0 if setting is None else actions * int(choice.option(setting))
+
+
 def run_reward(job: RewardJob) -> Done | ItemError:
     """A `/reward` item's answer (`score_job` shaped by `reward_value`), or its error."""
     scored = score_job(job)
@@ -126,6 +133,7 @@ def score_job(job: RewardJob) -> Scored | ItemError:
     else:
         action = np.asarray([reasoning.action], dtype=np.float64)
         p = float(state.gate.p_success(choice, outcome.task_id, action, COMPLETION_SPACE, cache=True)[0])
+        rollouts += expert_rollouts(choice, 1)  # the Monte-Carlo or hybrid expert's own
     try:
         breakdown = score_reasoning(reasoning, outcome, p, job.config, job.preset)
     except ValueError as exc:  # e.g. a non-finite number the edge let through: the item's error

@@ -1,6 +1,7 @@
 """What a request costs, in rollouts, priced once before any of it is queued.
 
-One rule for every route: a simulated or rendered item is 1 rollout, a reward item is 1 plus the K
+One rule for every route: a simulated item is 1 rollout, a rendered GIF 1 plus a rollout's worth per
+frame (rasterising a frame costs about what a rollout does), a PNG 1, a reward item is 1 plus the K
 rollouts of its Monte-Carlo or hybrid expert, a `/dqn` call K per action (0 for the learned expert, a
 network pass), a `/feedback` episode the sum of its attempts; identical items of one request run once
 and are priced once. Past `VAORA_MAX_ROLLOUTS_PER_REQUEST` the
@@ -14,7 +15,11 @@ from typing import Any
 from service.errors import ItemError, item_error
 from service.http.edge.types import Decoded, Limits
 from service.registry import experts
-from service.work.jobs import DqnJob, ExpertChoice, FeedbackJob, RewardJob
+from service.work.jobs import DqnJob, ExpertChoice, FeedbackJob, RenderJob, RewardJob
+
+# The most frames a rollout GIF has: PHYRE's 1,000 steps at one frame every 6 (167), Virtual Tools' 200
+# steps at one every 2 (100), CRAFT's videos (sim.craft: one frame every 6 steps) fewer.
+GIF_MAX_FRAMES = 168
 
 
 def same_work(job: Any) -> Any:
@@ -37,7 +42,9 @@ def rollouts_of(job: Any) -> int:
         return len(job.actions) * _per_action(job.expert)
     if isinstance(job, FeedbackJob):
         return sum(1 if a.reward is None else rollouts_of(a.reward) for a in job.attempts)
-    return 1  # a simulated or rendered action
+    if isinstance(job, RenderJob):
+        return 1 + GIF_MAX_FRAMES if job.fmt == "gif" else 1
+    return 1  # a simulated action
 
 
 def _per_action(choice: ExpertChoice) -> int:
@@ -50,11 +57,17 @@ def _per_action(choice: ExpertChoice) -> int:
 
 def priced(decoded: Decoded, limits: Limits) -> Decoded | ItemError:
     """The request as decoded, or 413 naming the setting when its rollouts pass the budget."""
-    unique = {same_work(job): job for job in decoded.entries if not isinstance(job, ItemError)}
+    refusal = over_budget(decoded.entries, limits, decoded.path if decoded.batch else "body")
+    return decoded if refusal is None else refusal
+
+
+def over_budget(jobs: Any, limits: Limits, where: str) -> ItemError | None:
+    """413 naming the setting when the jobs (identical ones once) cost more rollouts than one request may."""
+    unique = {same_work(job): job for job in jobs if not isinstance(job, ItemError)}
     total = sum(rollouts_of(job) for job in unique.values())  # identical items run once
     if total <= limits.max_rollouts_per_request:
-        return decoded
-    return item_error("limit_exceeded", decoded.path if decoded.batch else "body",
-                      f"{decoded.path if decoded.batch else 'body'}: {total} rollouts, limit "
-                      f"{limits.max_rollouts_per_request} per request (VAORA_MAX_ROLLOUTS_PER_REQUEST; "
-                      f"Monte-Carlo and hybrid items cost VAORA_MC_K / VAORA_HYBRID_K each)")
+        return None
+    return item_error("limit_exceeded", where,
+                      f"{where}: {total} rollouts, limit {limits.max_rollouts_per_request} per request "
+                      f"(VAORA_MAX_ROLLOUTS_PER_REQUEST; Monte-Carlo and hybrid items cost VAORA_MC_K / "
+                      f"VAORA_HYBRID_K each, a GIF {1 + GIF_MAX_FRAMES})")

@@ -11,7 +11,7 @@ from pydantic_core import to_json
 from service import logging as service_logging
 from service.errors import ItemError, ServiceError
 from service.http.deps import Runtime, run_jobs
-from service.http.edge.cost import same_work
+from service.http.edge.cost import over_budget, same_work
 from service.http.edge.types import Decoded
 from service.http.schemas import ErrorEnvelope
 
@@ -30,6 +30,18 @@ ERROR_RESPONSES: dict[int | str, dict[str, Any]] = {
         (504, "The item passed its deadline"),
     )
 }
+
+
+async def run_priced(runtime: Runtime, jobs: list[Any]) -> list[Any]:
+    """Run jobs a route built itself (a GET's picture) under the same rollout budget as a decoded body.
+
+    Raises:
+        ServiceError: 413 past `VAORA_MAX_ROLLOUTS_PER_REQUEST`, else as `run_jobs`.
+    """
+    refusal = over_budget(jobs, runtime.limits, "request")
+    if refusal is not None:
+        raise ServiceError(refusal)
+    return await run_jobs(runtime, jobs)
 
 
 def error_entry(error: ItemError) -> dict[str, Any]:

@@ -9,7 +9,7 @@ from fastapi import APIRouter, Query, Request, Response
 from service.errors import ServiceError, item_error
 from service.http.deps import RuntimeDep, decoded, run_jobs
 from service.http.openapi import request_body
-from service.http.routes.common import ERROR_RESPONSES, answer, entries, only, run_items
+from service.http.routes.common import ERROR_RESPONSES, answer, entries, only, run_items, run_priced
 from service.http.schemas import (
     MAX_ACTION_VALUES,
     MAX_MAGNITUDE,
@@ -81,4 +81,4 @@ async def simulate_gif(
 ) -> Response:
     """`GET /simulate.gif?env=phyre&task_id=00000:000&action=0.5,0.5,0.5`."""
     job = RenderJob(env, task_id, "gif", _parse_action(action), action_space, tool)
-    return Response(only(await run_jobs(runtime, [job])), media_type="image/gif")
+    return Response(only(await run_priced(runtime, [job])), media_type="image/gif")

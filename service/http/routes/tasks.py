@@ -8,8 +8,8 @@ from typing import Any
 from fastapi import APIRouter, Query, Response
 
 from service.errors import ServiceError, from_sim_error, item_error
-from service.http.deps import Runtime, RuntimeDep, run_jobs
-from service.http.routes.common import ERROR_RESPONSES, only
+from service.http.deps import Runtime, RuntimeDep
+from service.http.routes.common import ERROR_RESPONSES, only, run_priced
 from service.http.schemas import PromptOut, TaskListOut, TaskOut
 from service.work import RenderJob
 
@@ -134,7 +134,8 @@ async def get_task(env: str, task_id: str, runtime: RuntimeDep) -> TaskOut:
 async def task_image(env: str, task_id: str, runtime: RuntimeDep) -> Response:
     """The PNG, rendered in a worker."""
     _call((await _env(runtime, env)).scene, task_id)
-    png = only(await run_jobs(runtime, [RenderJob(env, task_id, "png")]))
+    job = RenderJob(env, task_id, "png")
+    png = only(await run_priced(runtime, [job]))
     return Response(png, media_type="image/png", headers={"Cache-Control": "public, max-age=86400"})
 
 
