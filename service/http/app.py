@@ -130,8 +130,12 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         except Exception as exc:  # /readyz reports it; the server still answers
             runtime.load_error = f"loading envs failed: {type(exc).__name__}: {exc}"
             log.error(runtime.load_error)
-        async with protocols():
-            yield
+        lag = asyncio.ensure_future(metrics.watch_loop())
+        try:
+            async with protocols():
+                yield
+        finally:
+            lag.cancel()
         log.info("shutting down: finishing accepted work")
         await asyncio.to_thread(pool.close, settings.graceful_timeout_s)
         decoder.close()

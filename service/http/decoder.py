@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import asyncio
 import multiprocessing
+from dataclasses import replace
 from multiprocessing.connection import Connection
 from typing import Any
 
@@ -20,6 +21,7 @@ from service.http.limits import Limits
 
 # Below this a body decodes in a few milliseconds (~5 ms at 256 KB): inline is cheaper than a round trip.
 INLINE_BODY_BYTES = 256 * 1024
+SLICE_ENTRIES = 256  # decoded items per message from a helper (see `_messages`)
 
 
 def _serve(conn: Connection) -> None:
@@ -36,9 +38,21 @@ def _serve(conn: Connection) -> None:
         except Exception as exc:  # a bug in decoding: that request's error, the helper lives on
             result = item_error("internal", "body", f"decoding failed: {type(exc).__name__}")
         try:
-            conn.send(result)
+            for message in _messages(result):
+                conn.send(message)
         except (EOFError, OSError):
             return
+
+
+def _messages(result: Decoded | ItemError) -> list[Any]:
+    """What the helper sends for one body: an error, or the Decoded without its entries, then the entries
+    in slices. Unpickling one message holds the GIL for all of it (4,096 jobs: tens of ms), so the
+    server's reading thread takes them a slice at a time and the event loop runs in between."""
+    if isinstance(result, ItemError):
+        return [result]
+    entries = result.entries
+    slices = [entries[i : i + SLICE_ENTRIES] for i in range(0, len(entries), SLICE_ENTRIES)]
+    return [(replace(result, entries=()), len(slices)), *slices]
 
 
 class Decoder:
@@ -84,7 +98,14 @@ class Decoder:
 
     def _round_trip(self, conn: Connection, kind: str, raw: bytes) -> Decoded | ItemError:
         conn.send((kind, raw, self.limits))
-        return conn.recv()
+        first = conn.recv()
+        if isinstance(first, ItemError):
+            return first
+        shell, count = first
+        entries: list[Any] = []
+        for _ in range(count):
+            entries.extend(conn.recv())
+        return replace(shell, entries=tuple(entries))
 
     def _spawn(self) -> tuple[Any, Connection]:
         parent, child = self._ctx.Pipe(duplex=True)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import asyncio
 from collections.abc import Callable, Iterator, Sequence
 from typing import Any
 
@@ -15,6 +16,10 @@ from service.pool.state import PoolStats
 CONTENT_TYPE = "text/plain; version=0.0.4; charset=utf-8"
 # Latency buckets (s): one rollout is ~3 ms, a 512-completion batch ~1 s, a deadline up to 30 s.
 LATENCY_BUCKETS = (0.005, 0.01, 0.025, 0.05, 0.1, 0.25, 0.5, 1.0, 1.5, 2.5, 5.0, 10.0, 30.0, 60.0)
+# How late the event loop's lag probe woke (s): a healthy loop is under a few ms; 50 ms is a stall a
+# health check notices, 1 s one that times it out.
+LAG_BUCKETS = (0.001, 0.0025, 0.005, 0.01, 0.025, 0.05, 0.1, 0.25, 0.5, 1.0, 2.5)
+LAG_PROBE_S = 0.05  # the probe sleeps this long between measurements
 
 
 class _PoolCollector(Collector):
@@ -64,6 +69,19 @@ class Metrics:
         self.cache_hits = Counter(
             "vaora_outcome_cache_hits", "Outcomes served from a worker's cache", registry=self.registry
         )
+        self.loop_lag = Histogram(
+            "vaora_event_loop_lag_seconds",
+            "How late the event loop ran a timer (a stall holds up every request)",
+            buckets=LAG_BUCKETS, registry=self.registry,
+        )
+
+    async def watch_loop(self, period_s: float = LAG_PROBE_S) -> None:
+        """Measure the event loop's lag until cancelled: sleep `period_s`, observe how late the wake was."""
+        loop = asyncio.get_running_loop()
+        while True:
+            due = loop.time() + period_s
+            await asyncio.sleep(period_s)
+            self.loop_lag.observe(max(0.0, loop.time() - due))
 
     def engines(self, engines: dict[str, str]) -> None:
         """Export the physics engine of each env (`vaora_engine_info{env, engine} 1`)."""

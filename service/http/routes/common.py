@@ -2,10 +2,12 @@
 
 from __future__ import annotations
 
+import asyncio
 from collections.abc import Callable, Sequence
+from dataclasses import dataclass
 from typing import Any
 
-from fastapi.responses import JSONResponse
+from fastapi.responses import JSONResponse, Response
 from pydantic_core import to_json
 
 from service import logging as service_logging
@@ -15,6 +17,7 @@ from service.http.edge.cost import over_budget, same_work
 from service.http.edge.types import Decoded
 from service.http.schemas import ErrorEnvelope
 
+ENCODE_SLICE_ITEMS = 256  # results per to_json call of a large answer (see `answer`)
 ERROR_RESPONSES: dict[int | str, dict[str, Any]] = {
     code: {"model": ErrorEnvelope, "description": text}
     for code, text in (
@@ -50,19 +53,48 @@ def error_entry(error: ItemError) -> dict[str, Any]:
 
 
 async def run_items(runtime: Runtime, request: Decoded, key: Callable[[Any], Any] | None = None) -> list[Any]:
-    """Run every item's job; return, per item in order, its `Done` or its ItemError (at its item path)."""
-    out: list[Any] = list(request.entries)
-    where = [i for i, entry in enumerate(out) if not isinstance(entry, ItemError)]
+    """Run every item's job; return, per item in order, its `Done` or its ItemError (at its item path).
+
+    The per-item bookkeeping of a large batch (hashing 4,096 jobs to share identical ones, placing and
+    logging the results) runs in a thread: it is Python code, so the interpreter lets the event loop in
+    every few milliseconds instead of after all of it.
+    """
+    large = len(request.entries) > ENCODE_SLICE_ITEMS
+    plan = await _off_loop(large, _plan, request.entries, key)
+    results = await run_jobs(runtime, plan.jobs, plan.keys)
+    return await _off_loop(large, _place, request, plan, results)
+
+
+async def _off_loop(large: bool, fn: Callable[..., Any], *args: Any) -> Any:
+    return await asyncio.to_thread(fn, *args) if large else fn(*args)
+
+
+@dataclass(frozen=True, slots=True)
+class _Plan:
+    """Which entries run (`where`), the distinct jobs they share, and each entry's run."""
+
+    where: list[int]
+    jobs: list[Any]
+    runs: list[int]
+    keys: list[Any] | None
+
+
+def _plan(entries: Sequence[Any], key: Callable[[Any], Any] | None) -> _Plan:
+    where = [i for i, entry in enumerate(entries) if not isinstance(entry, ItemError)]
     unique: dict[Any, int] = {}  # identical items share one run, answered in each item's place
     jobs: list[Any] = []
     runs: list[int] = []
     for i in where:
-        n = unique.setdefault(same_work(out[i]), len(jobs))
+        n = unique.setdefault(same_work(entries[i]), len(jobs))
         if n == len(jobs):
-            jobs.append(out[i])
+            jobs.append(entries[i])
         runs.append(n)
-    results = await run_jobs(runtime, jobs, None if key is None else [key(job) for job in jobs])
-    for i, n in zip(where, runs, strict=True):
+    return _Plan(where, jobs, runs, None if key is None else [key(job) for job in jobs])
+
+
+def _place(request: Decoded, plan: _Plan, results: Sequence[Any]) -> list[Any]:
+    out: list[Any] = list(request.entries)
+    for i, n in zip(plan.where, plan.runs, strict=True):
         out[i] = results[n]
     if request.batch:
         out = [r.at(f"{request.path}.{i}") if isinstance(r, ItemError) else r for i, r in enumerate(out)]
@@ -96,11 +128,26 @@ class FastJSONResponse(JSONResponse):
         return to_json(content)
 
 
-def answer(content: Any) -> FastJSONResponse:
+async def answer(content: Any) -> Response:
     """An item route's answer, sent as is: the values come from our own workers, so re-validating
     4,096 breakdowns against the response model (~0.1 s of event loop) buys nothing; the models still
-    document the answer in OpenAPI."""
-    return FastJSONResponse(content)
+    document the answer in OpenAPI.
+
+    A large batch is encoded in a thread, `ENCODE_SLICE_ITEMS` results per `to_json` call: each call holds
+    the GIL for its whole run (the answer to 4,096 reward items, 32 MB, is ~0.35 s in one call), so the
+    slices bound what the event loop waits for to one slice (~20 ms).
+    """
+    results = content.get("results") if isinstance(content, dict) else None
+    if not isinstance(results, list) or len(results) <= ENCODE_SLICE_ITEMS:
+        return FastJSONResponse(content)
+    return Response(await asyncio.to_thread(_encode_results, results), media_type="application/json")
+
+
+def _encode_results(results: list[Any]) -> bytes:
+    """`{"results": [...]}` as `to_json` writes it, one slice of results at a time."""
+    slices = (to_json(results[i : i + ENCODE_SLICE_ITEMS])[1:-1]
+              for i in range(0, len(results), ENCODE_SLICE_ITEMS))
+    return b'{"results":[' + b",".join(slices) + b"]}"
 
 
 def entries(results: Sequence[Any]) -> list[dict[str, Any]]:

@@ -25,4 +25,4 @@ async def dqn(request: Request, runtime: RuntimeDep) -> Response:
     Answers `{p_success: [...], expert, expert_split, top_k?}`: which expert and split gave p.
     """
     body = await decoded(request, runtime, "dqn")
-    return answer(only(await run_jobs(runtime, list(body.entries))))
+    return await answer(only(await run_jobs(runtime, list(body.entries))))

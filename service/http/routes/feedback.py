@@ -30,4 +30,4 @@ async def feedback(request: Request, runtime: RuntimeDep) -> Response:
     (docs/feedback.md)."""
     body = await decoded(request, runtime, "feedback")
     results = await run_items(runtime, body, _key)
-    return answer({"results": entries(results)} if body.batch else only(results))
+    return await answer({"results": entries(results)} if body.batch else only(results))

@@ -32,4 +32,4 @@ async def reward(request: Request, runtime: RuntimeDep) -> Response:
     """
     body = await decoded(request, runtime, "reward")
     results = await run_items(runtime, body, _key)
-    return answer({"results": entries(results)} if body.batch else only(results))
+    return await answer({"results": entries(results)} if body.batch else only(results))

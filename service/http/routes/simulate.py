@@ -43,7 +43,7 @@ async def simulate(request: Request, runtime: RuntimeDep) -> Response:
     if body.image:
         return Response(only(await run_jobs(runtime, list(body.entries))), media_type="image/gif")
     results = await run_items(runtime, body, _key)
-    return answer({"results": entries(results)} if body.batch else only(results))
+    return await answer({"results": entries(results)} if body.batch else only(results))
 
 
 def _parse_action(text: str) -> tuple[float, ...]:
