@@ -148,6 +148,11 @@ class Settings(BaseSettings):
     """Most actions in one `/dqn` call (413 past it)."""
     outcome_cache_size: int = Field(16_384, ge=0)
     """Outcomes each worker keeps, keyed by (env, task, action, space, tool)."""
+    cache_mb: float = Field(64.0, ge=0, allow_inf_nan=False)
+    """Megabytes those outcomes may take in each worker (least recently used go first; 0: no cache)."""
+    worker_max_rss_mb: float = Field(0.0, ge=0, allow_inf_nan=False)
+    """A worker whose resident memory passes this many megabytes is replaced between chunks (nothing is
+    lost; 0: never; the process backend only)."""
     chunk_items: int = Field(16, ge=1)
     """Most items sent to a worker at once."""
     graceful_timeout_s: float = Field(30.0, ge=0)

@@ -1,5 +1,6 @@
 """A chunk a worker holds can be taken back at an item boundary: when its caller leaves (the items it
-has not started never run) and when the worker is stuck (they run on another worker, each once).
+has not started never run) and when the worker is stuck (they run on another worker, each once); a
+worker grown past its memory bound is replaced between chunks, losing nothing.
 
 Real worker processes; each item leaves a file naming the process that started it, and an item can be
 held at a gate (a file the test never or later creates), so what ran where is read, not timed.
@@ -30,14 +31,24 @@ def _run(payload: tuple[str, int, bool]) -> int:
     return 2 * x
 
 
+_HELD: list[bytes] = []
+
+
+def _hog(mb: int) -> int:
+    """Keep `mb` MB more (written, so resident) and answer this worker's pid."""
+    _HELD.append(b"x" * (mb << 20))
+    return os.getpid()
+
+
 def _error(code: str, message: str) -> dict[str, str]:
     return {"code": code, "message": message}
 
 
-def _pool(workers: int, chunk_items: int, item_timeout_s: float) -> WorkerPool:
+def _pool(workers: int, chunk_items: int, item_timeout_s: float, fn: Callable[[Any], Any] = _run,
+          max_rss_mb: int = 0) -> WorkerPool:
     config = PoolConfig(workers=workers, item_timeout_s=item_timeout_s, start_timeout_s=60,
-                        queue_limit=1000, chunk_items=chunk_items)
-    pool = WorkerPool(_run, _error, config)
+                        queue_limit=1000, chunk_items=chunk_items, max_rss_bytes=max_rss_mb << 20)
+    pool = WorkerPool(fn, _error, config)
     pool.start()
     _until(lambda: pool.stats().ready, 60, "workers never became ready")
     return pool
@@ -103,3 +114,18 @@ def test_a_stopped_workers_unstarted_items_run_on_another_worker_once(tmp_path: 
     assert {x: len(pids) for x, pids in _starts(tmp_path).items()} == {x: 1 for x in range(16)}
     stats = pool.stats()
     assert stats.items_done == 16 and stats.in_flight == 0
+
+
+def test_a_worker_past_its_memory_bound_is_replaced_between_chunks(tmp_path: Path) -> None:
+    # each item keeps 60 MB: a worker passes 250 MB within a few one-item chunks and is replaced
+    pool = _pool(workers=1, chunk_items=1, item_timeout_s=60, fn=_hog, max_rss_mb=250)
+    try:
+        pids = pool.submit([60] * 12).result(timeout=120)
+        stats = pool.stats()
+    finally:
+        pool.close()
+    assert all(isinstance(pid, int) for pid in pids)  # every item answered, none failed
+    assert len(set(pids)) >= 2 and stats.restarts["max_rss"] >= 1
+    assert sum(v for k, v in stats.restarts.items() if k != "max_rss") == 0  # no fault, no crash
+    # no worker ran more than the items that fit under the bound plus the one that passed it
+    assert max(pids.count(pid) for pid in set(pids)) <= 250 // 60 + 1

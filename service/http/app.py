@@ -87,6 +87,7 @@ def build_pool(settings: Settings, expert: bool = True) -> WorkerPool:
         start_timeout_s=settings.worker_start_timeout_s,
         queue_limit=settings.queue_limit,
         chunk_items=settings.chunk_items,
+        max_rss_bytes=int(settings.worker_max_rss_mb * 1024 * 1024),
     )
     spec = worker_spec(settings, expert)
     if settings.backend == "ray":  # the same pool, its workers Ray actors on the cluster's CPUs
@@ -103,7 +104,8 @@ def worker_spec(settings: Settings, expert: bool = True) -> WorkerSpec:
     """What each worker preloads, from the settings; `expert=False` skips the expert."""
     return WorkerSpec(
         envs=settings.env_names(), expert_split=settings.expert_split if expert else "",
-        cache_size=settings.outcome_cache_size, env_options=settings.env_options(),
+        cache_size=settings.outcome_cache_size, cache_bytes=int(settings.cache_mb * 1024 * 1024),
+        env_options=settings.env_options(),
     )
 
 

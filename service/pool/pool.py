@@ -26,6 +26,7 @@ from service.pool.process import launch_process
 from service.pool.slots import Launcher, Supervisor, WorkerArgs, _Slot
 from service.pool.state import (
     ITEM_TIMEOUT,
+    MAX_RSS,
     UNRESPONSIVE,
     WORKER_CRASHED,
     PoolClosedError,
@@ -92,7 +93,9 @@ class WorkerPool(Supervisor, Generic[P, R]):
         self._items_done = 0
         self._item_seconds = 0.01
         self._drain = DrainRate()
-        self._restarts: dict[str, int] = {WORKER_CRASHED: 0, ITEM_TIMEOUT: 0, UNRESPONSIVE: 0, "start_failed": 0}
+        self._restarts: dict[str, int] = {
+            WORKER_CRASHED: 0, ITEM_TIMEOUT: 0, UNRESPONSIVE: 0, "start_failed": 0, MAX_RSS: 0}
+        self._measures_rss = launcher is None  # a local process: its memory can be read here
         self._slots = [_Slot(i) for i in range(config.workers)]
         self._threads: list[threading.Thread] = []
         self._closing = False

@@ -8,6 +8,7 @@ items, so the pool can end a running chunk at the next item boundary without a m
 
 from __future__ import annotations
 
+import os
 from multiprocessing.connection import Connection
 from typing import Any
 
@@ -35,6 +36,15 @@ class PipeEnd:
 
     def stop_chunk(self, n: int) -> None:
         self._flag.value = max(self._flag.value, n)
+
+
+def rss_bytes(pid: int) -> int | None:
+    """Resident memory of a local process (Linux `/proc/<pid>/statm`), or None when it cannot be read."""
+    try:
+        with open(f"/proc/{pid}/statm") as statm:
+            return int(statm.read().split()[1]) * os.sysconf("SC_PAGE_SIZE")
+    except (OSError, ValueError, IndexError):
+        return None
 
 
 def launch_process(ctx: Any, index: int, work: tuple[Any, ...]) -> tuple[Any, PipeEnd]:

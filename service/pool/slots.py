@@ -14,7 +14,8 @@ from dataclasses import dataclass, field
 from multiprocessing.connection import Connection
 from typing import Any
 
-from service.pool.state import ITEM_TIMEOUT, UNRESPONSIVE, WORKER_CRASHED
+from service.pool.process import rss_bytes
+from service.pool.state import ITEM_TIMEOUT, MAX_RSS, UNRESPONSIVE, WORKER_CRASHED
 from service.pool.watchdog import Watchdog
 from service.pool.worker import INTERNAL, PING, PONG, Stopped
 
@@ -134,6 +135,19 @@ class Supervisor(Watchdog):
                 continue
             if not self._run_chunk(slot, conn, chunk):
                 return
+            if self._grown(slot):  # between chunks: nothing is running, so nothing is lost
+                self._stop_worker(slot)
+                with self._lock:
+                    self._restarts[MAX_RSS] += 1
+                return
+
+    def _grown(self, slot: _Slot) -> bool:
+        """The slot's worker is past `max_rss_bytes` (a local process; a remote one is not measured)."""
+        limit = self._config.max_rss_bytes
+        if limit <= 0 or not self._measures_rss or slot.process is None:
+            return False
+        rss = rss_bytes(slot.process.pid)
+        return rss is not None and rss > limit
 
     def _run_chunk(self, slot: _Slot, conn: Connection, chunk: list[_Item]) -> bool:
         """Deliver each answer as the worker sends it, until the chunk ends (all answered, or the worker

@@ -16,6 +16,7 @@ WORKER_CRASHED = "worker_crashed"
 ITEM_TIMEOUT = "item_timeout"
 NOT_READY = "not_ready"
 UNRESPONSIVE = "unresponsive"
+MAX_RSS = "max_rss"  # not a fault: a worker grown past its memory bound, replaced between chunks
 
 
 class QueueFullError(Exception):
@@ -40,6 +41,7 @@ class PoolConfig:
         start_timeout_s: deadline of a worker's preload.
         queue_limit: items accepted and not yet answered; `submit` past it raises QueueFullError.
         chunk_items: most items sent to a worker at once.
+        max_rss_bytes: a local worker process past this resident size is replaced between chunks (0: never).
     """
 
     workers: int
@@ -47,6 +49,7 @@ class PoolConfig:
     start_timeout_s: float
     queue_limit: int
     chunk_items: int = 16
+    max_rss_bytes: int = 0
 
 
 @dataclass(frozen=True, slots=True)

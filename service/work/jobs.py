@@ -25,12 +25,14 @@ class WorkerSpec:
         envs: environments whose tasks are loaded up front.
         expert_split: split of the shipped expert to load ("" to skip loading it).
         cache_size: outcomes kept per worker, keyed by (env, task, action, space, tool).
+        cache_bytes: bytes those outcomes may take (`service.work.outcome_cache`).
         env_options: what each env is built with (`Settings.env_options`, e.g. its engine).
     """
 
     envs: tuple[str, ...]
     expert_split: str = "full"
     cache_size: int = 16_384
+    cache_bytes: int = 64 * 1024 * 1024
     env_options: tuple[tuple[str, tuple[tuple[str, Any], ...]], ...] = ()
 
 

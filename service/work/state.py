@@ -3,13 +3,13 @@
 from __future__ import annotations
 
 import os
-from collections import OrderedDict
 from dataclasses import dataclass, field
 from typing import Any
 
 from service.registry.experts import LEARNED
 from service.work.gate import Gate
 from service.work.jobs import WorkerSpec
+from service.work.outcome_cache import OutcomeCache
 
 
 @dataclass(eq=False)
@@ -18,7 +18,7 @@ class Preloaded:
 
     spec: WorkerSpec
     gate: Gate
-    outcomes: OrderedDict = field(default_factory=OrderedDict)
+    outcomes: OutcomeCache
     parsed: dict[int, Any] = field(default_factory=dict)  # id(job) -> Reasoning, for the current chunk
 
 
@@ -45,7 +45,8 @@ def init_worker(spec: WorkerSpec) -> dict[str, Any]:
         if ids:
             env.scene(ids[0])
         tasks[name] = len(ids)
-    state = Preloaded(spec=spec, gate=Gate(spec.expert_split))
+    state = Preloaded(spec=spec, gate=Gate(spec.expert_split),
+                      outcomes=OutcomeCache(spec.cache_size, spec.cache_bytes))
     _STATE = state
     return {"tasks": tasks, "expert": {LEARNED: state.gate.preload()}}
 
@@ -64,12 +65,8 @@ def outcome_of(env: Any, task_id: str, action: Any, action_space: str, tool: str
     key = (env.name, task_id, tuple(float(v) for v in action), action_space, tool)
     hit = state.outcomes.get(key)
     if hit is not None:
-        state.outcomes.move_to_end(key)
         return hit, True
     outcome = env.simulate(task_id, action, action_space, tool=tool)
-    if state.spec.cache_size > 0:
-        state.outcomes[key] = outcome
-        if len(state.outcomes) > state.spec.cache_size:
-            state.outcomes.popitem(last=False)
+    state.outcomes.put(key, outcome)
     return outcome, False
 
