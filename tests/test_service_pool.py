@@ -151,15 +151,18 @@ def test_hung_worker_misses_its_deadline_and_is_replaced(faulty: Server) -> None
 
 
 def _statuses_until(server: Server, thread: threading.Thread, seconds: float) -> set[str]:
-    """The /readyz statuses seen while `thread` runs (at most `seconds`)."""
+    """The /readyz statuses seen while `thread` runs, and after it until `degraded` shows (at most
+    `seconds` in all): the batch may be answered before the stopped worker is replaced, since its
+    unstarted items go to the others, and the worker is stuck until then all the same."""
     seen: set[str] = set()
     end = time.monotonic() + seconds
-    while thread.is_alive() and time.monotonic() < end:
+    while (thread.is_alive() or "degraded" not in seen) and time.monotonic() < end:
         body = server.readyz()
         seen.add(body["status"])
         if body["status"] == "degraded":
             # a stuck worker, or its replacement still preloading: either way a reason says so
-            assert (any(w["stuck"] for w in body["workers"]) or not body["checks"]["pool"]) and body["reasons"]
+            stuck_or_starting = any(w["stuck"] for w in body["workers"]) or not body["checks"]["pool"]
+            assert stuck_or_starting and body["reasons"]
         time.sleep(0.05)
     return seen
 

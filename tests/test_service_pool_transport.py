@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import queue
 import threading
+import time
 from typing import Any
 
 from service.pool.pool import WorkerPool
@@ -28,20 +29,21 @@ def _error(code: str, message: str) -> dict[str, str]:
 class _ThreadWorker:
     """Both halves the pool sees: a "process" (pid, is_alive, kill, join, exitcode) and its connection."""
 
-    def __init__(self, index: int, dead_at_send: bool) -> None:
+    def __init__(self, index: int, dead_at_send: bool, delays: dict[int, float] | None = None) -> None:
         self.pid = 1000 + index
         self.exitcode = None
         self._dead_at_send = dead_at_send  # looks alive to is_alive(), is found dead at send (Ray's race)
-        self._killed = False
+        self._delays = delays or {}  # seconds this worker spends on an item, by value (default 0)
+        self._gone = threading.Event()
         self._answers: queue.Queue[Any] = queue.Queue()
         self._answers.put(("ready", {"pid": self.pid}))
         self._next: tuple[Any] | None = None  # an answer `poll` took off the queue, for `recv`
 
     def is_alive(self) -> bool:
-        return not self._killed
+        return not self._gone.is_set()
 
     def kill(self) -> None:
-        self._killed = True
+        self._gone.set()
 
     def join(self, timeout: float | None = None) -> None:
         return None
@@ -50,12 +52,17 @@ class _ThreadWorker:
         if self._dead_at_send and chunk != PING:
             raise EOFError(f"worker {self.pid} is gone")
         if chunk is None:
-            self._killed = True
+            self._gone.set()
         elif chunk == PING:
             self._answers.put(PONG)
-        else:
-            for x in chunk:
-                self._answers.put(_double(x))
+        else:  # runs the whole chunk, as a transport without `stop_chunk` (a Ray actor) does
+            threading.Thread(target=self._run, args=(list(chunk),), daemon=True).start()
+
+    def _run(self, chunk: list[int]) -> None:
+        for x in chunk:
+            if self._gone.wait(self._delays.get(x, 0.0)):
+                return  # killed while on this item
+            self._answers.put(_double(x))
 
     def poll(self, timeout: float | None = None) -> bool:
         if self._next is None:
@@ -76,17 +83,27 @@ class _ThreadWorker:
         return None
 
 
-def _pool(dead_at_send: set[int]) -> tuple[WorkerPool, list[_ThreadWorker]]:
+def _pool(
+    dead_at_send: set[int],
+    workers: int = 1,
+    item_timeout_s: float = 10,
+    delays: dict[int, dict[int, float]] | None = None,
+) -> tuple[WorkerPool, list[_ThreadWorker]]:
+    """A pool on thread workers: the nth worker started is dead at send if n is in `dead_at_send`, and
+    spends `delays[n][value]` seconds on an item."""
     started: list[_ThreadWorker] = []
     lock = threading.Lock()
 
     def launch(index: int, work: Any) -> tuple[_ThreadWorker, _ThreadWorker]:
         with lock:
-            worker = _ThreadWorker(len(started), dead_at_send=len(started) in dead_at_send)
+            n = len(started)
+            worker = _ThreadWorker(n, dead_at_send=n in dead_at_send, delays=(delays or {}).get(n))
             started.append(worker)
         return worker, worker
 
-    config = PoolConfig(workers=1, item_timeout_s=10, start_timeout_s=10, queue_limit=1000, chunk_items=4)
+    config = PoolConfig(
+        workers=workers, item_timeout_s=item_timeout_s, start_timeout_s=10, queue_limit=1000, chunk_items=4
+    )
     pool = WorkerPool(_double, _error, config, launcher=launch)
     pool.start()
     return pool, started
@@ -110,3 +127,26 @@ def test_a_live_worker_answers_every_item_in_order() -> None:
     finally:
         pool.close()
     assert results == [10, 2, 8, 2, 10, 18, 4, 12] and len(started) == 1
+
+
+def test_an_item_handed_off_from_a_stuck_worker_is_answered_once() -> None:
+    """Worker 0 takes [100, 101], is stuck on 100 past the stuck threshold (half the item timeout), so
+    101 goes to worker 1; worker 0 then runs 101 anyway (no `stop_chunk`) and hangs on it until the item
+    deadline kills it. 101 was answered by worker 1: the kill must not answer it a second time."""
+    hang = 3600.0
+    pool, started = _pool(set(), workers=2, item_timeout_s=1.0, delays={0: {100: 0.8, 101: hang}})
+    try:
+        results = pool.submit([100, 101, 102, 103]).result(timeout=30)
+        assert results == [200, 202, 204, 206]
+        deadline = time.monotonic() + 30
+        while pool.stats().restarts.get("item_timeout", 0) < 1:  # worker 0 killed at its deadline on 101
+            assert time.monotonic() < deadline, pool.stats()
+            time.sleep(0.05)
+        assert results == [200, 202, 204, 206]  # the list the caller holds was not written again
+        stats = pool.stats()
+        assert (stats.queued, stats.in_flight) == (0, 0), stats  # no item counted twice
+        assert pool.submit([1, 2, 3]).result(timeout=30) == [2, 4, 6]
+    finally:
+        for worker in started:
+            worker.kill()
+        pool.close()

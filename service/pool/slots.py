@@ -246,16 +246,22 @@ class Supervisor(Watchdog):
             )
 
     def _fail_and_requeue(self, slot: _Slot, chunk: list[_Item], k: int) -> None:
-        """The worker died or hung on chunk[k]: kill it, fail that item, put the rest back in front."""
+        """The worker died or hung on chunk[k]: kill it, fail that item, put the rest back in front.
+
+        An item at or past `slot.keep` already went back to the queue (the worker was stuck before it
+        started it), so another run answers it: it is not failed here, or it would be answered twice."""
         reason = slot.kill_reason or WORKER_CRASHED
         process = slot.process
         self._kill(slot)
         code = None if process is None else process.exitcode
         with self._work:
+            mine = k < slot.keep
             self._restarts[reason] = self._restarts.get(reason, 0) + 1
             slot.last_error = f"{reason} (exit code {code})"
             self._put_back_locked(chunk[k + 1 : slot.keep])
             self._end_chunk_locked(slot)
+        if not mine:
+            return
         if reason == ITEM_TIMEOUT:
             message = (
                 f"the worker did not finish this item within {self._config.item_timeout_s:g} s "
