@@ -83,7 +83,7 @@ test-integrations: $(INTEG_STAMP)
 	$(INTEG)/bin/python -m pytest -q -p no:cacheprovider -p no:randomly tests/test_client_integrations.py \
 		tests/test_client_verl.py tests/test_client_verl_multiturn.py tests/test_client_trl.py \
 		tests/test_client_trl_multiturn.py tests/test_client_datasets.py tests/test_client_live.py \
-		tests/test_ray_batch.py tests/test_ray_service.py tests/test_ray_service_faults.py
+		tests/test_ray_batch.py tests/test_ray_service.py tests/test_ray_service_faults.py tests/test_ray_service_cancel.py
 	# The long search over the reward grammar (docs/reward.md): minutes, so here rather than in `make test`.
 	$(INTEG)/bin/python -m pytest -q -p no:cacheprovider -m slow tests/test_vaora_honest.py
 	$(MAKE) test-protocols

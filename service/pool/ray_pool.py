@@ -37,6 +37,7 @@ def _actor_class() -> Any:
         def __init__(self, work: WorkerArgs) -> None:
             self.work = work
             self.forever = threading.Event()
+            self.stop_at = 0  # chunks up to this number end at their next item boundary
 
         def preload(self) -> tuple[str, Any]:
             """Run the initializer: ("ready", info with pid and node) or ("failed", why)."""
@@ -47,12 +48,17 @@ def _actor_class() -> Any:
                 info = {**info, "node": ray.util.get_node_ip_address()}
             return kind, info
 
-        def run(self, chunk: list[Any]) -> Any:
-            """Yield one result per item of the chunk, in order."""
+        def run(self, chunk: list[Any], number: int) -> Any:
+            """Yield one result per item of chunk `number` (from 1), in order, until `stop` ends it."""
             from service.pool.worker import answers
 
             fn, error_value, _, _, prepare = self.work
-            yield from answers(chunk, fn, error_value, prepare)
+            yield from answers(chunk, fn, error_value, prepare, lambda: self.stop_at >= number)
+
+        @ray.method(concurrency_group="control")
+        def stop(self, number: int) -> None:
+            """End chunk `number` at its next item boundary (runs beside `run`, in its own thread)."""
+            self.stop_at = max(self.stop_at, number)
 
         def ping(self) -> str:
             """The idle check: answers as a worker process answers the pool's PING."""
@@ -70,7 +76,7 @@ def _actor_class() -> Any:
             num_cpus=1,
             max_restarts=0,  # the pool replaces a dead actor itself, as it respawns a dead process
             max_task_retries=0,  # a crashed item is failed, not rerun: a poison item must not loop
-            concurrency_groups={"life": 1},
+            concurrency_groups={"life": 1, "control": 1},
         )(Worker)
     )
     return _ACTOR_CLASS[0]
@@ -82,7 +88,8 @@ class ActorWorker:
     As a process: `pid` (the actor's, once it said ready), `is_alive()`, `kill()`, `join(timeout)`,
     `exitcode` (always None: Ray does not report one). As a connection: `send(chunk)` starts the chunk,
     `poll(timeout)` waits for the next receipt, `recv()` takes it; each raises EOFError once the actor
-    is gone, as a pipe to a dead process does.
+    is gone, as a pipe to a dead process does. `stop_chunk(n)` ends the nth chunk sent at its next item
+    boundary (the actor then answers STOPPED), as `service.pool.process.PipeEnd` does for a process.
     """
 
     def __init__(self, index: int, work: WorkerArgs) -> None:
@@ -94,6 +101,7 @@ class ActorWorker:
         self._pending: Any = self.actor.preload.remote()  # an ObjectRef, then a chunk's generator
         self.pid: int | None = None
         self.exitcode: int | None = None
+        self._chunks = 0  # chunks sent, counted as the pool's slot counts them
 
     # ------------------------------------------------------------------ process side
     def is_alive(self) -> bool:
@@ -120,7 +128,18 @@ class ActorWorker:
             return
         if not self.is_alive():
             raise EOFError(f"{self.name} is gone")
-        self._pending = self.actor.ping.remote() if chunk == PING else self.actor.run.remote(chunk)
+        if chunk == PING:
+            self._pending = self.actor.ping.remote()
+            return
+        self._pending = self.actor.run.remote(chunk, self._chunks + 1)
+        self._chunks += 1
+
+    def stop_chunk(self, number: int) -> None:
+        """End chunk `number` at its next item boundary (a message to the actor; a dead one is ignored)."""
+        try:
+            self.actor.stop.remote(number)
+        except Exception:  # the actor or the cluster is gone: nothing is running to stop
+            pass
 
     def poll(self, timeout: float | None = None) -> bool:
         """Whether the next answer (the ready signal, then one per item) is there within `timeout` s."""
