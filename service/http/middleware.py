@@ -46,8 +46,9 @@ class _BodyTimeout(Exception):
 
 JSON_TYPES = ("application/json",)  # and any `application/<x>+json`
 DOCS_ASSETS = "/docs-assets"
-# Open even with VAORA_API_KEY: health, the limits, and the API's documentation (which holds no data).
-OPEN_PATHS = ("/healthz", "/readyz", "/limits", "/docs", "/redoc", "/openapi.json", DOCS_ASSETS)
+# Open even with VAORA_API_KEY: health, the limits, the API's documentation and the viewer page (its
+# code and constants: they hold no data; the page sends the key on every API call it makes).
+OPEN_PATHS = ("/healthz", "/readyz", "/limits", "/docs", "/redoc", "/openapi.json", DOCS_ASSETS, "/viewer")
 
 
 def _media_type(headers: dict[bytes, bytes]) -> str:

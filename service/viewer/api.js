@@ -8,6 +8,40 @@ export class ApiError extends Error {
   }
 }
 
+// The server's API key, when it needs one (VAORA_API_KEY): typed once into the key form, kept in this
+// tab's sessionStorage (gone when the tab closes, never sent anywhere but this server).
+const KEY = "vaora-api-key";
+let asking = null; // the one pending request for a key, shared by every call that got a 401
+
+function askKey() {
+  asking ??= new Promise((resolve) => {
+    const form = document.getElementById("key-form");
+    const input = document.getElementById("api-key");
+    form.hidden = false;
+    input.focus();
+    form.onsubmit = (event) => {
+      event.preventDefault();
+      sessionStorage.setItem(KEY, input.value.trim());
+      input.value = "";
+      form.hidden = true;
+      asking = null;
+      resolve();
+    };
+  });
+  return asking;
+}
+
+// fetch with the key when one is kept; a 401 asks for the key and tries again.
+async function send(path, init) {
+  for (;;) {
+    const key = sessionStorage.getItem(KEY);
+    const headers = { ...(init.headers || {}), ...(key ? { authorization: `Bearer ${key}` } : {}) };
+    const response = await fetch(path, { ...init, headers });
+    if (response.status !== 401) return response;
+    await askKey();
+  }
+}
+
 export async function api(path, body) {
   const init =
     body === undefined
@@ -17,12 +51,25 @@ export async function api(path, body) {
           headers: { "content-type": "application/json" },
           body: JSON.stringify(body),
         };
-  const response = await fetch(path, init);
+  const response = await send(path, init);
   const type = response.headers.get("content-type") || "";
   const data = type.includes("json") ? await response.json() : await response.arrayBuffer();
   if (!response.ok)
     throw new ApiError(response.status, (data && data.error) || { message: response.statusText });
   return data;
+}
+
+// A picture of the API as an <img> (fetched with the key, which an <img src> could not send).
+export async function apiImage(path) {
+  const bytes = await api(path);
+  const url = URL.createObjectURL(new Blob([bytes]));
+  const image = new Image();
+  await new Promise((resolve, reject) => {
+    image.onload = resolve;
+    image.onerror = () => reject(new Error(`could not load ${path}`));
+    image.src = url;
+  });
+  return image;
 }
 
 // The GIF's frames as bitmaps (WebCodecs ImageDecoder), so the page can step, scrub and mark them.

@@ -1,11 +1,11 @@
 // One pane: a task's scene, a placement, its rollout and a completion's scores; its placement, player,
 // verdicts and canvas are mixed in from their modules.
 
-import { api, decodeGif } from "./api.js";
+import { api, apiImage, decodeGif } from "./api.js";
 import { Drawing } from "./draw.js";
 import { Placement } from "./placement.js";
 import { Playback } from "./playback.js";
-import { $, cell, el, eventText, fmt, loadImage, numberCell } from "./util.js";
+import { $, cell, el, eventText, fmt, numberCell } from "./util.js";
 import { Verdicts } from "./verdicts.js";
 
 export class Pane {
@@ -109,7 +109,7 @@ export class Pane {
     );
     this.setFrames(null);
     this.taskImage = null;
-    this.taskImage = await loadImage(task.image);
+    this.taskImage = await apiImage(task.image);
     this.draw();
   }
 

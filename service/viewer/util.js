@@ -52,12 +52,3 @@ export const eventText = (e) =>
   `${e.direction ? ` ${e.direction}` : ""}${e.rotation ? ` ${e.rotation}` : ""}${e.step === undefined ? "" : `, step ${e.step}`}`;
 
 export const area = ([x0, y0, x1, y1]) => (x1 - x0) * (y1 - y0);
-
-export function loadImage(src) {
-  return new Promise((resolve, reject) => {
-    const image = new Image();
-    image.onload = () => resolve(image);
-    image.onerror = () => reject(new Error(`could not load ${src}`));
-    image.src = src;
-  });
-}
