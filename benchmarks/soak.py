@@ -8,7 +8,8 @@ must have been answered (no connection errors) and every good item scored or fai
 5xx of the pool.
 
 Prints one JSON line: requests, answers by status code, item errors by code, p50/p99 latency, the
-server's RSS (its process and its workers) before and after, and what ran.
+server's RSS (its process and its workers) before and after and every --rss-every seconds (so a
+growth after warm-up shows), and what ran.
 Example: `nice -n 5 .venv/bin/python benchmarks/soak.py --clients 64 --seconds 60`.
 """
 
@@ -136,13 +137,23 @@ async def _faults(server_url: str, stop: float, every: float, out: dict) -> None
         out["faults"]["sigkill"] += 1
 
 
-async def run(args: argparse.Namespace, url: str) -> dict:
+async def _rss(pid: int, stop: float, every: float, out: dict) -> None:
+    """The server's RSS with its workers' (MiB) every `every` seconds until `stop`."""
+    start = time.perf_counter()
+    while time.perf_counter() < stop:
+        out["rss"].append((round(time.perf_counter() - start), round(_rss_kb(pid) / 1024)))
+        await asyncio.sleep(every)
+
+
+async def run(args: argparse.Namespace, url: str, pid: int | None = None) -> dict:
     tasks = _task_ids()[:STEP_TASKS]
-    out: dict = {"status": Counter(), "item_errors": Counter(), "latency": [], "faults": Counter()}
+    out: dict = {"status": Counter(), "item_errors": Counter(), "latency": [], "faults": Counter(), "rss": []}
     stop = time.perf_counter() + args.seconds
     jobs = [_client(c, url, stop, args.group, tasks, out) for c in range(args.clients)]
     if not args.no_faults:
         jobs.append(_faults(url, stop, args.fault_every, out))
+    if pid is not None:
+        jobs.append(_rss(pid, stop, args.rss_every, out))
     await asyncio.gather(*jobs)
     return out
 
@@ -156,6 +167,7 @@ def main() -> None:
     parser.add_argument("--group", type=int, default=8, help="completions per request")
     parser.add_argument("--fault-every", type=float, default=10.0, help="seconds between injected faults")
     parser.add_argument("--no-faults", action="store_true")
+    parser.add_argument("--rss-every", type=float, default=30.0, help="seconds between RSS samples")
     args = parser.parse_args()
     proc = None
     url = args.url
@@ -165,7 +177,7 @@ def main() -> None:
         parser.error("--url needs --no-faults (faults signal the server's own workers)")
     try:
         rss_before = _rss_kb(proc.pid) if proc else None
-        result = asyncio.run(run(args, url))
+        result = asyncio.run(run(args, url, proc.pid if proc else None))
         time.sleep(ITEM_TIMEOUT_S + 2)  # the stopped worker's replacement settles
         rss_after = _rss_kb(proc.pid) if proc else None
         ready = httpx.get(url + "/readyz", timeout=10).json()
@@ -184,6 +196,7 @@ def main() -> None:
         "p99_ms": round(1000 * latency[int(0.99 * (len(latency) - 1))], 1) if latency else None,
         "rss_kib_before": rss_before,
         "rss_kib_after": rss_after,
+        "rss_mib_samples": result["rss"],  # (seconds into the run, MiB of the server and its workers)
         "ready_after": ready["ready"],
         "clients": args.clients,
         "seconds": args.seconds,
