@@ -8,6 +8,16 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
+# A worker busy on one item past this share of the item deadline is stuck (stopped, wedged, or on a
+# pathological item): /readyz says so, and the items of its chunk it has not started go to the others.
+STUCK_FRACTION = 0.5
+# Why a worker was replaced (the error code of the item it was on, and a restart reason).
+WORKER_CRASHED = "worker_crashed"
+ITEM_TIMEOUT = "item_timeout"
+NOT_READY = "not_ready"
+UNRESPONSIVE = "unresponsive"
+MAX_RSS = "max_rss"  # not a fault: a worker grown past its memory bound, replaced between chunks
+
 
 class QueueFullError(Exception):
     """The pool holds `queue_limit` items already; `retry_after` is a wait estimate in seconds."""
@@ -31,6 +41,7 @@ class PoolConfig:
         start_timeout_s: deadline of a worker's preload.
         queue_limit: items accepted and not yet answered; `submit` past it raises QueueFullError.
         chunk_items: most items sent to a worker at once.
+        max_rss_bytes: a local worker process past this resident size is replaced between chunks (0: never).
     """
 
     workers: int
@@ -38,6 +49,7 @@ class PoolConfig:
     start_timeout_s: float
     queue_limit: int
     chunk_items: int = 16
+    max_rss_bytes: int = 0
 
 
 @dataclass(frozen=True, slots=True)

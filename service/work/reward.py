@@ -13,7 +13,7 @@ import numpy as np
 from service.errors import ItemError, item_error
 from service.registry import experts
 from service.registry.experts import LEARNED, OUTCOME
-from service.work.jobs import Done, ExpertChoice, RewardJob
+from service.work.jobs import Done, Encoded, ExpertChoice, RewardJob
 from service.work.state import outcome_of, worker_state
 
 # A completion's `<action>` is in the prompt's image pixels (every env's prompt asks for it so).
@@ -47,12 +47,19 @@ def prepare_chunk(jobs: list[Any]) -> None:
             continue
 
 
+def expert_rollouts(choice: ExpertChoice, actions: int) -> int:
+    """Rollouts the chosen expert ran for `actions` actions (K each for Monte-Carlo and hybrid, else 0)."""
+    kind = experts.EXPERTS.get(choice.name)
+    setting = None if kind is None else kind.rollouts
+    return 0 if setting is None else actions * int(choice.option(setting))
+
+
 def run_reward(job: RewardJob) -> Done | ItemError:
     """A `/reward` item's answer (`score_job` shaped by `reward_value`), or its error."""
     scored = score_job(job)
     if isinstance(scored, ItemError):
         return scored
-    return Done(reward_value(job, scored), rollouts=scored.rollouts, cache_hits=scored.cache_hits)
+    return Done(Encoded.of(reward_value(job, scored)), rollouts=scored.rollouts, cache_hits=scored.cache_hits)
 
 
 def outcome_value(outcome: Any, action: Any = None, space: str | None = None) -> dict[str, Any]:
@@ -60,8 +67,11 @@ def outcome_value(outcome: Any, action: Any = None, space: str | None = None) ->
     `action_space` the space `action` was read in and, for an out-of-range action, `action_space_hint`."""
     from sim.action_spaces import other_space_hint
 
+    import sim
+
     value = outcome.to_dict()
     value["status"] = value["action_status"]
+    value["engine"] = getattr(sim.get(outcome.env), "engine_name", None)
     if space is not None:
         value["action_space"] = space
         if outcome.invalid_reason == "out_of_range":
@@ -123,6 +133,7 @@ def score_job(job: RewardJob) -> Scored | ItemError:
     else:
         action = np.asarray([reasoning.action], dtype=np.float64)
         p = float(state.gate.p_success(choice, outcome.task_id, action, COMPLETION_SPACE, cache=True)[0])
+        rollouts += expert_rollouts(choice, 1)  # the Monte-Carlo or hybrid expert's own
     try:
         breakdown = score_reasoning(reasoning, outcome, p, job.config, job.preset)
     except ValueError as exc:  # e.g. a non-finite number the edge let through: the item's error
