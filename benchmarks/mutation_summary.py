@@ -1,10 +1,13 @@
 """Mutation score by module from mutmut's records (mutants/**/*.meta), as a Markdown table.
 
-Usage: python benchmarks/mutation_summary.py [--mutants mutants]   (after `mutmut run`; `make mutation`)
+Usage: python benchmarks/mutation_summary.py [--mutants mutants] [--survivors]   (after `mutmut run`;
+`make mutation`)
 
-mutmut records each mutant's test exit code: non-zero means the tests noticed the change (killed),
-0 means they passed with it (survived), none means it was not run. Survivors are listed by name;
-`mutmut show NAME` prints the change.
+mutmut records each mutant's test exit code; its own table (`mutmut.stats.status_by_exit_code`) names
+what the code means. Killed: some test failed (a timeout counts, as mutmut counts it). Survived: every
+test passed with the change. No tests: no test of the selection calls the mutated function. The score
+is killed / (killed + survived + no tests): a mutant no test reaches is a miss, not a kill. `mutmut show
+NAME` prints a mutant's change.
 """
 
 from __future__ import annotations
@@ -14,39 +17,47 @@ import json
 from collections import Counter
 from pathlib import Path
 
+from mutmut.stats import status_by_exit_code
+
+KILLED = frozenset({"killed", "timeout", "caught by type check"})
+
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--mutants", type=Path, default=Path("mutants"))
+    parser.add_argument("--survivors", action="store_true", help="list the surviving and untested mutants")
     args = parser.parse_args()
     rows: dict[str, Counter] = {}
-    survivors: list[str] = []
+    missed: list[tuple[str, str]] = []
     for meta in sorted(args.mutants.rglob("*.py.meta")):
         module = str(meta.relative_to(args.mutants))[: -len(".meta")]
         codes = json.loads(meta.read_text()).get("exit_code_by_key", {})
         counts = rows.setdefault(module, Counter())
         for name, code in codes.items():
-            if code is None:
-                counts["not run"] += 1
-            elif code == 0:
-                counts["survived"] += 1
-                survivors.append(name)
-            else:
-                counts["killed"] += 1
-    print("| module | killed | survived | not run | score of those run |")
-    print("|---|---|---|---|---|")
-    total = Counter()
+            status = status_by_exit_code[code]
+            kind = "killed" if status in KILLED else status
+            counts[kind] += 1
+            if kind in ("survived", "no tests"):
+                missed.append((kind, name))
+    print("| module | mutants | killed | survived | no tests | not run | score |")
+    print("|---|---|---|---|---|---|---|")
+    total: Counter = Counter()
     for module, counts in rows.items():
+        if sum(counts.values()) == 0:
+            continue
         total.update(counts)
-        run = counts["killed"] + counts["survived"]
-        if run:
-            print(f"| {module} | {counts['killed']} | {counts['survived']} | {counts['not run']} | "
-                  f"{counts['killed'] / run:.1%} |")
-    run = total["killed"] + total["survived"]
-    print(f"| **all** | {total['killed']} | {total['survived']} | {total['not run']} | "
-          f"{(total['killed'] / run if run else 0):.1%} |")
-    for name in survivors:
-        print(f"- survived: `{name}`")
+        print(_row(module, counts))
+    print(_row("**all**", total))
+    if args.survivors:
+        for kind, name in missed:
+            print(f"- {kind}: `{name}`")
+
+
+def _row(name: str, counts: Counter) -> str:
+    run = counts["killed"] + counts["survived"] + counts["no tests"]
+    score = f"{counts['killed'] / run:.1%}" if run else "-"
+    return (f"| {name} | {sum(counts.values())} | {counts['killed']} | {counts['survived']} | {counts['no tests']} | "
+            f"{counts['not checked']} | {score} |")
 
 
 if __name__ == "__main__":

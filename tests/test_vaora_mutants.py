@@ -8,17 +8,21 @@ gives a different number (`make mutation`, benchmarks/mutation.md).
 from __future__ import annotations
 
 
+import dataclasses
 import math
-from dataclasses import replace
+from dataclasses import dataclass, replace
 
 import pytest
 
 from service.vaora import SECTIONS, GatedReward, GroundingReward, RewardConfig, VaoraReward, parse, parse_action, score
 from service.vaora.breakdown import Details, RewardBreakdown, Verdict
+from service.vaora.craft import CRAFT_REWARD_VERSION, CraftBreakdown, truth_from_record
 from service.vaora.executed import CENTRE_TOLERANCE, RADIUS_TOLERANCE, executed_outcome, same_action
+from service.vaora.frozen import maker
 from service.vaora.grounding import grounding_score
 from service.vaora.labels import normalize_label, soft
 from service.vaora.truth import TrueObject, Truth, clip, index_objects, norm_name, on_screen, read_truth
+from sim import events
 from sim.outcome import Action, Event, Outcome, Placement, SceneObject, SimulationStatus
 
 BALL = SceneObject(name="GREEN BALL", x=100.0, y=100.0, size=20.0, bbox=(90.0, 90.0, 110.0, 110.0),
@@ -470,3 +474,89 @@ def test_a_hand_built_outcome_with_a_list_is_read_afresh() -> None:
     assert score(line, outcome, None).details.scene[0].reason == "nonexistent"
     objects.append(replace(BALL, name="BLUE BALL", x=200.0, bbox=(190.0, 90.0, 210.0, 110.0), label="RIGHT"))
     assert score(line, outcome, None).details.scene[0].reason == "matched"
+
+
+# ---- the positional constructors (service/vaora/frozen.py) -------------------------------------------------
+
+@dataclass(frozen=True, slots=True)
+class _Pair:
+    left: int
+    right: str = "r"
+
+
+def test_a_maker_builds_what_the_dataclass_builds() -> None:
+    make = maker(_Pair)
+    built = make(1, "x")
+    assert built == _Pair(1, "x") and hash(built) == hash(_Pair(1, "x")) and type(built) is _Pair
+    assert (built.left, built.right) == (1, "x")
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        built.left = 2  # type: ignore[misc]
+    assert make.__name__ == make.__qualname__ == "make__Pair"
+    assert make.__doc__ == "_Pair(left, right), built through the slots."
+
+
+def _dataclass(**fields: type) -> type:
+    return dataclasses.make_dataclass("Odd", list(fields.items()), frozen=True, slots=True)
+
+
+@pytest.mark.parametrize("cls, why", [
+    (dict, "not a dataclass"),
+    (dataclasses.dataclass(frozen=True)(type("Plain", (), {"__annotations__": {"a": int}})), "no slots"),
+    (_dataclass(self=int), "a field named self"), (_dataclass(new=int), "a field named new"),
+    (_dataclass(cls=int), "a field named cls"), (_dataclass(set_a=int), "a field named set_*"),
+])
+def test_a_maker_refuses_what_it_cannot_build(cls: type, why: str) -> None:
+    with pytest.raises(TypeError, match=r"^(dict|Plain|Odd) (is not a slotted dataclass without __post_init__|"
+                                        r"has a field named like the generated code's own names)$"):
+        maker(cls)
+
+
+def test_a_maker_refuses_a_post_init_it_would_skip() -> None:
+    @dataclass(frozen=True, slots=True)
+    class Checked:
+        a: int
+
+        def __post_init__(self) -> None:
+            raise AssertionError
+
+    with pytest.raises(TypeError, match="^Checked is not a slotted dataclass without __post_init__$"):
+        maker(Checked)
+
+
+# ---- CRAFT: the truth of a record, the JSON form (service/vaora/craft.py) --------------------------------------
+
+def test_a_craft_truth_is_read_from_the_records_events() -> None:
+    names = {1: "red block", 2: "blue ball", 3: "basket", 4: "gray-cube"}
+    events = [("Collision", (1, 2)), ("StartTouching", (2, 4)), ("EndTouching", (1, 4)), ("ContainerEndUp", (3, 2)),
+              ("Collision", (1, 9)), ("Collision", (9, 1)), ("Collision", (1,)), ("Collision", (1, 2, 3)),
+              ("Start", (1, 2))]
+    truth = truth_from_record(2, Outcome(env="craft", objects=()), names, events)
+    assert truth.answer == "2"
+    assert truth.contacts == {frozenset({"RED CUBE", "BLUE CIRCLE"}), frozenset({"BLUE CIRCLE", "GRAY CUBE"})}
+    assert truth.entered == {"BLUE CIRCLE"}  # ContainerEndUp is [basket, body] (docs/craft.md)
+
+
+def test_a_craft_breakdown_json_form() -> None:
+    b = CraftBreakdown(score=1.5, answer_correct=1.0, grounding=0.5, causal=0.0, answer="2", format_ok=True,
+                       reward="answer-rg", causal_verdicts=("true", "false"))
+    assert b.to_dict() == {"score": 1.5, "answer_correct": 1.0, "grounding": 0.5, "causal": 0.0, "answer": "2",
+                           "format_ok": True, "reward": "answer-rg", "causal_verdicts": ["true", "false"],
+                           "reward_version": CRAFT_REWARD_VERSION}
+
+
+def test_a_trainer_rewards_repr_names_its_class_and_config() -> None:
+    assert repr(GatedReward()) == f"GatedReward({RewardConfig()!r})"
+
+
+# ---- sim/events.py's direction and rotation words -------------------------------------------------------------
+
+@pytest.mark.parametrize("dx, dy, word", [(5, 0, "RIGHT"), (-5, 1, "LEFT"), (0, -5, "UP"), (1, 4, "DOWN"),
+                                          (2, 2, None)])  # under 3 px/s: at rest
+def test_the_dominant_direction_of_an_image_motion(dx: float, dy: float, word: str | None) -> None:
+    assert events.direction(dx, dy) == word
+
+
+@pytest.mark.parametrize("spin, word", [(0.5, "COUNTER-CLOCKWISE"), (-0.5, "CLOCKWISE"), (0.1, "COUNTER-CLOCKWISE"),
+                                        (0.05, None), (-0.05, None)])
+def test_the_rotation_of_a_world_spin(spin: float, word: str | None) -> None:
+    assert events.rotation(spin) == word  # y-up world: counter-clockwise is positive
