@@ -16,7 +16,14 @@ import pytest
 
 from service.vaora import SECTIONS, GatedReward, GroundingReward, RewardConfig, VaoraReward, parse, parse_action, score
 from service.vaora.breakdown import Details, RewardBreakdown, Verdict
-from service.vaora.craft import CRAFT_REWARD_VERSION, CraftBreakdown, truth_from_record
+from service.vaora.craft import (
+    CRAFT_REWARD_VERSION,
+    CraftBreakdown,
+    CraftTruth,
+    causal,
+    score_craft,
+    truth_from_record,
+)
 from service.vaora.executed import CENTRE_TOLERANCE, RADIUS_TOLERANCE, executed_outcome, same_action
 from service.vaora.frozen import maker
 from service.vaora.grounding import grounding_score
@@ -560,3 +567,55 @@ def test_the_dominant_direction_of_an_image_motion(dx: float, dy: float, word: s
                                         (0.05, None), (-0.05, None)])
 def test_the_rotation_of_a_world_spin(spin: float, word: str | None) -> None:
     assert events.rotation(spin) == word  # y-up world: counter-clockwise is positive
+
+
+# ---- CRAFT causal lines (craft.causal: r = clamp(0.5 true - 0.25 bad, 0, 1), docs/craft.md "Scoring") --------
+
+RUN = CraftTruth(answer="2", objects=Outcome(env="craft", objects=()),
+                 contacts=frozenset({frozenset({"RED CUBE", "BLUE CIRCLE"}), frozenset({"BLUE CIRCLE", "GROUND"})}),
+                 entered=frozenset({"BLUE CIRCLE"}))
+HIT_TRUE = "The [red block] will hit the [blue sphere]."  # synonyms: block is cube, sphere is circle
+HIT_TRUE2 = "The [BLUE BALL] will collide with the [floor]."
+HIT_FALSE = "The [RED CUBE] will hit the [GROUND]."
+
+
+def _causal_answer(*lines: str, tag: str = "causal_actions_answer") -> str:
+    body = "\n".join(lines)
+    return f"<{tag}>\nold\n</{tag}>\n<{tag}>\n{body}\n</{tag}>"
+
+
+@pytest.mark.parametrize("lines, r, verdicts", [
+    ((HIT_TRUE, HIT_TRUE2), 1.0, ("true", "true")),
+    ((HIT_TRUE, HIT_FALSE), 0.5 - 0.25, ("true", "false")),
+    ((HIT_FALSE,), 0.0, ("false",)),  # clamped at 0
+    ((HIT_TRUE, HIT_TRUE2, HIT_TRUE2 + " again"), 1.0 - 0.25, ("true", "true", "over_limit")),
+    ((HIT_TRUE, "  the [RED BLOCK]   will HIT the [blue sphere]."), 0.5 - 0.25, ("true", "duplicate")),
+    (("whatever", HIT_TRUE), 0.5 - 0.25, ("unparsed", "true")),
+    (("The chain actions cause the [RED CUBE] to move [LEFT].", HIT_TRUE), 0.5, ("unchecked", "true")),
+    (("The [BLUE BALL] will enter the [BASKET].", HIT_TRUE), 1.0, ("true", "true")),
+    (("The [RED CUBE] will enter the [BASKET].",), 0.0, ("false",)),
+    (("The [BLUE BALL] will enter the [bucket].",), 0.5, ("true",)),  # bucket is basket
+    (("The [BLUE BALL] will enter the [RED CUBE].",), 0.0, ("unchecked",)),  # not a basket: no check
+    (("The [RED CUBE] will end up on the [GROUND].", "The [RED CUBE] will move towards the [BLUE BALL]."), 0.0,
+     ("unchecked", "unchecked")),
+    (("- The [RED CUBE] will slowly move left past the [GROUND].",), 0.0, ("unchecked",)),
+])
+def test_craft_causal_lines(lines: tuple[str, ...], r: float, verdicts: tuple[str, ...]) -> None:
+    got, seen = causal(_causal_answer(*lines), RUN)
+    assert (got, seen) == (pytest.approx(r), verdicts)
+    assert causal(_causal_answer(*lines, tag="CAUSAL_ACTIONS_ANSWER"), RUN) == (got, seen)  # any case
+
+
+def test_craft_causal_reads_only_the_last_block_and_nothing_without_one() -> None:
+    assert causal("no block at all", RUN) == (0.0, ())
+    assert causal(f"<causal_actions_answer>{HIT_TRUE}</causal_actions_answer>", RUN) == (0.5, ("true",))
+    assert causal(None, RUN) == (0.0, ())  # type: ignore[arg-type]
+
+
+def test_craft_causal_pays_in_score_craft_only_with_its_preset() -> None:
+    text = _causal_answer(HIT_TRUE, HIT_TRUE2) + "\n<final_answer>2</final_answer>"
+    with_causal = score_craft(text, RUN, "answer-rg-causal")
+    assert (with_causal.causal, with_causal.causal_verdicts, with_causal.answer_correct) == (1.0, ("true", "true"), 1.0)
+    assert with_causal.score == pytest.approx(1.0 + with_causal.grounding + 1.0)
+    plain = score_craft(text, RUN, "answer")
+    assert (plain.causal, plain.causal_verdicts, plain.grounding, plain.score) == (0.0, (), 0.0, 1.0)
