@@ -8,6 +8,10 @@ what the code means. Killed: some test failed (a timeout counts, as mutmut count
 test passed with the change. No tests: no test of the selection calls the mutated function. The score
 is killed / (killed + survived + no tests): a mutant no test reaches is a miss, not a kill. `mutmut show
 NAME` prints a mutant's change.
+
+`--earlier DIR` (repeatable) adds an earlier run's records (a copy of its mutants/**/*.meta): a mutant
+that an earlier run killed counts as killed when this run did not rerun it. This is sound only while
+the tests of the selection were only added to between the runs (a test that killed it still runs).
 """
 
 from __future__ import annotations
@@ -26,7 +30,14 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--mutants", type=Path, default=Path("mutants"))
     parser.add_argument("--survivors", action="store_true", help="list the surviving and untested mutants")
+    parser.add_argument("--earlier", type=Path, action="append", default=[], help="an earlier run's mutants/")
     args = parser.parse_args()
+    earlier: dict[str, str] = {}
+    for folder in args.earlier:
+        for meta in folder.rglob("*.py.meta"):
+            for name, code in json.loads(meta.read_text()).get("exit_code_by_key", {}).items():
+                if status_by_exit_code[code] in KILLED:
+                    earlier[name] = "killed"
     rows: dict[str, Counter] = {}
     missed: list[tuple[str, str]] = []
     for meta in sorted(args.mutants.rglob("*.py.meta")):
@@ -35,6 +46,8 @@ def main() -> None:
         counts = rows.setdefault(module, Counter())
         for name, code in codes.items():
             status = status_by_exit_code[code]
+            if status == "not checked" and name in earlier:
+                status = earlier[name]
             kind = "killed" if status in KILLED else status
             counts[kind] += 1
             if kind in ("survived", "no tests"):

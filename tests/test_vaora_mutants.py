@@ -24,12 +24,13 @@ from service.vaora.craft import (
     score_craft,
     truth_from_record,
 )
+from service.vaora.craft import grounding as craft_grounding  # r_G of CRAFT (not service.vaora.grounding)
 from service.vaora.executed import CENTRE_TOLERANCE, RADIUS_TOLERANCE, executed_outcome, same_action
 from service.vaora.frozen import maker
 from service.vaora.grounding import grounding_score
 from service.vaora.labels import normalize_label, soft
 from service.vaora.truth import TrueObject, Truth, clip, index_objects, norm_name, on_screen, read_truth
-from sim import events
+from sim import claims, events
 from sim.outcome import Action, Event, Outcome, Placement, SceneObject, SimulationStatus
 
 BALL = SceneObject(name="GREEN BALL", x=100.0, y=100.0, size=20.0, bbox=(90.0, 90.0, 110.0, 110.0),
@@ -619,3 +620,42 @@ def test_craft_causal_pays_in_score_craft_only_with_its_preset() -> None:
     assert with_causal.score == pytest.approx(1.0 + with_causal.grounding + 1.0)
     plain = score_craft(text, RUN, "answer")
     assert (plain.causal, plain.causal_verdicts, plain.grounding, plain.score) == (0.0, (), 0.0, 1.0)
+
+
+def test_craft_grounding_puts_both_sides_names_in_one_vocabulary() -> None:
+    """The scene's `RED BLOCK` is the line's `RED CUBE`: both canonical (block is cube, docs/craft.md)."""
+    block = SceneObject(name="red block", x=60.0, y=40.0, size=20.0, bbox=(50.0, 30.0, 70.0, 50.0), label="TOP-LEFT")
+    scene = Outcome(env="craft", objects=(block,))
+    line = "<scene_answer>\n[RED CUBE] is at [TOP-LEFT] [60, 40] with size [20].\n</scene_answer>"
+    assert craft_grounding(line, scene) == pytest.approx(0.2)  # one exact line: w_g * 1 (eq. 3)
+
+
+# ---- more causal-line cases (score._collision): events that do not fit are passed over --------------------
+
+def test_a_causal_line_looks_past_events_of_another_subject_or_template() -> None:
+    chain = Event(subject="CHAIN", target="GREEN BALL", point=(100.0, 90.0), direction="DOWN", rotation=None)
+    static = replace(HIT, static=True, templates=("block",), directions=())  # stopped the red ball: Block only
+    for events in ((chain, HIT), (static, HIT)):
+        (v,) = score(_answer(causal=DOWN_HIT.format(100, 90)), replace(RAN, events=events), 1.0).details.collision
+        assert (v.reason, v.match, v.score) == ("matched", 1, 1.0), events
+
+
+def test_an_unmatched_causal_verdict_names_its_line() -> None:
+    blue = replace(BALL, name="BLUE BALL", x=200.0, bbox=(190.0, 90.0, 210.0, 110.0))
+    lines = [DOWN_HIT.format(100, 90), "The [RED BALL] should [HIT] the [BLUE BALL] at [200, 90] to push it towards [DOWN]."]
+    got = score(_answer(causal="\n".join(lines)), replace(RAN, objects=(BALL, blue)), 1.0).details.collision
+    assert [(v.index, v.text, v.reason, v.score, v.match) for v in got] == [
+        (0, lines[0], "matched", 1.0, 0), (1, lines[1], "wrong_target", 0.0, None)]
+
+
+def test_an_unknown_tag_ending_in_x_is_still_unknown() -> None:
+    assert not parse(_layout().replace("\nx\n</SCENE_ANSWER>", "\n<ACTIONX>\n</SCENE_ANSWER>")).format_ok
+
+
+# ---- sim/claims.py: the verbs of a set of families, for reports -------------------------------------------
+
+def test_the_verbs_of_families_follow_the_prompts_lists() -> None:
+    assert claims.verbs("ACTION", ("support", "block")) == ("SUPPORT", "DEFLECT", "BLOCK", "STOP")
+    assert claims.verbs("CHAIN", ("collision", "rotation", "block")) == (
+        "MOVE", "BE STOPPED", "BE DEFLECTED", "BE BLOCKED")  # MOVE once: move [DIR] and move [ROT]
+    assert claims.verbs("ACTION", ("nothing",)) == () and claims.verbs("CHAIN", ("support",)) == ()
