@@ -659,3 +659,40 @@ def test_the_verbs_of_families_follow_the_prompts_lists() -> None:
     assert claims.verbs("CHAIN", ("collision", "rotation", "block")) == (
         "MOVE", "BE STOPPED", "BE DEFLECTED", "BE BLOCKED")  # MOVE once: move [DIR] and move [ROT]
     assert claims.verbs("ACTION", ("nothing",)) == () and claims.verbs("CHAIN", ("support",)) == ()
+
+
+# ---- sim/claims.py: which directions and rotations are true of a motion (its docstring's rule) ---------------
+
+@pytest.mark.parametrize("motion, expected", [
+    (None, ()), ((2.9, 0.0), ()), ((math.nan, 0.0), ()), ((math.inf, 0.0), ()),
+    ((3.0, 0.0), ("RIGHT",)), ((-3.0, 0.0), ("LEFT",)), ((0.0, 3.0), ("DOWN",)), ((0.0, -3.0), ("UP",)),  # 3 px/s moves
+    ((3.0, 4.0), ("RIGHT", "DOWN")), ((-4.0, -3.0), ("LEFT", "UP")),  # within 60 degrees of both
+    ((2.0, 4.0), ("DOWN",)), ((4.0, -2.0), ("RIGHT",)),  # 63 degrees off the other axis
+    ((4.0, math.sqrt(48)), ("RIGHT", "DOWN")), ((math.sqrt(48), -4.0), ("RIGHT", "UP")),  # exactly 60: still true
+    ((1.5, 1.5 * math.sqrt(3)), ("RIGHT", "DOWN")),  # speed exactly 3 px/s
+])
+def test_the_directions_true_of_a_motion(motion, expected: tuple[str, ...]) -> None:
+    assert claims.directions(motion) == expected
+
+
+@pytest.mark.parametrize("motion, expected", [
+    (None, None), ((2.0, 2.0), None), ((3.0, 0.0), "RIGHT"), ((-3.0, 0.0), "LEFT"), ((0.0, 3.0), "DOWN"),
+    ((0.0, -3.0), "UP"), ((4.0, 4.0), "RIGHT"), ((-4.0, 4.0), "LEFT"), ((3.0, -4.0), "UP"), ((3.0, 4.0), "DOWN"),
+])
+def test_the_dominant_direction_of_a_motion(motion, expected: str | None) -> None:
+    assert claims.dominant(motion) == expected  # ties go to the horizontal axis
+
+
+@pytest.mark.parametrize("spin, expected", [
+    (0.1, "COUNTER-CLOCKWISE"), (-0.1, "CLOCKWISE"), (0.0999, None), (-0.0999, None), (math.nan, None), (0.0, None),
+])
+def test_the_rotation_of_a_spin(spin: float, expected: str | None) -> None:
+    assert claims.rotation(spin) == expected
+
+
+@pytest.mark.parametrize("name, bar", [
+    ("GRAY BAR", True), ("gray bar", True), ("BAR", True), ("BARREL", False), ("BAR BALL", False), ("", False),
+    ("   ", False),
+])
+def test_a_bar_is_a_name_whose_last_word_is_bar(name: str, bar: bool) -> None:
+    assert claims.is_bar(name) is bar
