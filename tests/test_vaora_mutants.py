@@ -9,8 +9,10 @@ from __future__ import annotations
 
 
 import dataclasses
+import json
 import math
 from dataclasses import dataclass, replace
+from pathlib import Path
 
 import pytest
 
@@ -28,6 +30,7 @@ from service.vaora.craft import grounding as craft_grounding  # r_G of CRAFT (no
 from service.vaora.executed import CENTRE_TOLERANCE, RADIUS_TOLERANCE, executed_outcome, same_action
 from service.vaora.frozen import maker
 from service.vaora.grounding import grounding_score
+from service.vaora.honest import honest_completion
 from service.vaora.labels import normalize_label, soft
 from service.vaora.truth import TrueObject, Truth, clip, index_objects, norm_name, on_screen, read_truth
 from sim import claims, events
@@ -696,3 +699,36 @@ def test_the_rotation_of_a_spin(spin: float, expected: str | None) -> None:
 ])
 def test_a_bar_is_a_name_whose_last_word_is_bar(name: str, bar: bool) -> None:
     assert claims.is_bar(name) is bar
+
+
+# ---- the honest completion (service/vaora/honest.py) states the outcome in the prompt's templates ----------
+
+TRACES = Path(__file__).parent / "data" / "paper_traces"
+
+
+@pytest.mark.parametrize("env, red", [("phyre", "RED BALL"), ("vtools", "RED OBJECT")])
+def test_the_honest_completion_reads_back_as_the_outcome(env: str, red: str) -> None:
+    outcome = Outcome.from_dict(json.loads((TRACES / f"{env}_outcome.json").read_text()))
+    text = honest_completion(outcome)
+    r = parse(text)
+    a = outcome.action
+    assert r.format_ok and r.action == (a.x, a.y, a.r) and r.action_error is None
+    assert all(line.text.startswith(f"[{red}] is located at the [") for line in r.placements)
+    assert "<scene_reasoning>\n(reasoning)\n</scene_reasoning>" in text
+    b = score(text, outcome, 1.0)
+    verdicts = (*b.details.scene, *b.details.collision, *b.details.placement)
+    assert all(v.reason in ("matched", "coincident") for v in verdicts)
+    assert all(v.score == 1.0 for v in verdicts if v.reason == "matched")
+
+
+def test_the_honest_line_of_a_push_names_the_horizontal_direction_first() -> None:
+    push = replace(HIT, directions=("DOWN", "RIGHT"), templates=("collision",), motion=None)
+    text = honest_completion(replace(RAN, events=(push,)))
+    assert "to push it towards [RIGHT]." in text
+    down = replace(HIT, directions=("DOWN",), templates=("collision",))
+    assert "to push it towards [DOWN]." in honest_completion(replace(RAN, events=(down,)))
+
+
+def test_the_honest_completion_of_nothing_executed_has_an_empty_action() -> None:
+    text = honest_completion(_ran(None, None, ()))
+    assert "<action>\n\n</action>" in text and "<placement_answer>\n\n</placement_answer>" in text
