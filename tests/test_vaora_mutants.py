@@ -23,6 +23,8 @@ from service.vaora.craft import (
     CraftBreakdown,
     CraftTruth,
     causal,
+    final_answer,
+    normalize_answer,
     score_craft,
     truth_from_record,
 )
@@ -732,3 +734,36 @@ def test_the_honest_line_of_a_push_names_the_horizontal_direction_first() -> Non
 def test_the_honest_completion_of_nothing_executed_has_an_empty_action() -> None:
     text = honest_completion(_ran(None, None, ()))
     assert "<action>\n\n</action>" in text and "<placement_answer>\n\n</placement_answer>" in text
+
+
+# ---- CRAFT answers (craft.normalize_answer, score_craft; docs/craft.md "Scoring") ---------------------------
+
+@pytest.mark.parametrize("text, normal", [
+    (None, None), ("   ", None), ("x" * 65, None), ("x" * 64, "x" * 64),
+    (" 'Yes.' ", "true"), ("No", "false"), ("True", "true"), ("ten", "10"), ("Zero", "0"), ("7", "7"),
+    ("the answer is 'red'", "red"), ("An orange", "orange"), ("grey", "gray"),
+    ("blocks", "cube"), ("Spheres", "circle"), ("floors", "ground"),  # a plural's s dropped, synonyms mapped
+    ("tent", "tent"),  # a word of its own, not "ten" without its t
+    ("red blue", None), ("red,blue", None), ("red/blue", None), ("r2d2", None),
+])
+def test_a_craft_answer_in_crafts_words(text: str | None, normal: str | None) -> None:
+    assert normalize_answer(text) == normal
+
+
+def test_score_craft_reports_the_answer_as_written_and_names_an_unknown_preset() -> None:
+    b = score_craft("<final_answer>  Two  </final_answer>", RUN, "answer")
+    assert (b.answer, b.format_ok, b.answer_correct, b.score) == ("Two", True, 1.0, 1.0)
+    long = score_craft(f"<final_answer>{'x' * 80}</final_answer>", RUN, "answer")
+    assert long.answer == "x" * 64 and long.answer_correct == 0.0
+    none = score_craft(None, RUN, "answer")  # type: ignore[arg-type]
+    assert (none.answer, none.format_ok, none.score) == (None, False, 0.0)
+    assert final_answer(None) is None  # type: ignore[arg-type]
+    with pytest.raises(ValueError, match=r"^reward: unknown CRAFT preset 'nope'; known: answer, answer-rg, "
+                                         r"answer-rg-causal$"):
+        score_craft("", RUN, "nope")
+
+
+def test_craft_grounding_reads_past_an_unparsed_scene_line() -> None:
+    block = SceneObject(name="red block", x=60.0, y=40.0, size=20.0, bbox=(50.0, 30.0, 70.0, 50.0), label="TOP-LEFT")
+    line = "<scene_answer>\njunk\n[RED CUBE] is at [TOP-LEFT] [60, 40] with size [20].\n</scene_answer>"
+    assert craft_grounding(line, Outcome(env="craft", objects=(block,))) == pytest.approx(0.2 - 0.1)
