@@ -9,9 +9,10 @@ test passed with the change. No tests: no test of the selection calls the mutate
 is killed / (killed + survived + no tests): a mutant no test reaches is a miss, not a kill. `mutmut show
 NAME` prints a mutant's change.
 
-`--earlier DIR` (repeatable) adds an earlier run's records (a copy of its mutants/**/*.meta): a mutant
-that an earlier run killed counts as killed when this run did not rerun it. This is sound only while
-the tests of the selection were only added to between the runs (a test that killed it still runs).
+`--earlier DIR` (repeatable, newest first) adds an earlier run's records (a copy of its
+mutants/**/*.meta): a mutant that any run killed counts as killed, and one this run did not check keeps
+its newest earlier result. This is sound only while the tests of the selection were only added to
+between the runs (a test that killed it still runs).
 """
 
 from __future__ import annotations
@@ -32,12 +33,15 @@ def main() -> None:
     parser.add_argument("--survivors", action="store_true", help="list the surviving and untested mutants")
     parser.add_argument("--earlier", type=Path, action="append", default=[], help="an earlier run's mutants/")
     args = parser.parse_args()
-    earlier: dict[str, str] = {}
+    earlier: dict[str, str] = {}  # name -> "killed" if any earlier run killed it, else its newest result
     for folder in args.earlier:
         for meta in folder.rglob("*.py.meta"):
             for name, code in json.loads(meta.read_text()).get("exit_code_by_key", {}).items():
-                if status_by_exit_code[code] in KILLED:
+                status = status_by_exit_code[code]
+                if status in KILLED:
                     earlier[name] = "killed"
+                elif status != "not checked":
+                    earlier.setdefault(name, status)
     rows: dict[str, Counter] = {}
     missed: list[tuple[str, str]] = []
     for meta in sorted(args.mutants.rglob("*.py.meta")):
@@ -46,7 +50,7 @@ def main() -> None:
         counts = rows.setdefault(module, Counter())
         for name, code in codes.items():
             status = status_by_exit_code[code]
-            if status == "not checked" and name in earlier:
+            if name in earlier and (status == "not checked" or earlier[name] == "killed"):
                 status = earlier[name]
             kind = "killed" if status in KILLED else status
             counts[kind] += 1

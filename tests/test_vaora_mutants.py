@@ -640,7 +640,8 @@ def test_craft_grounding_puts_both_sides_names_in_one_vocabulary() -> None:
 def test_a_causal_line_looks_past_events_of_another_subject_or_template() -> None:
     chain = Event(subject="CHAIN", target="GREEN BALL", point=(100.0, 90.0), direction="DOWN", rotation=None)
     static = replace(HIT, static=True, templates=("block",), directions=())  # stopped the red ball: Block only
-    for events in ((chain, HIT), (static, HIT)):
+    up = replace(HIT, direction="UP")  # a push the line's DOWN does not state
+    for events in ((chain, HIT), (static, HIT), (up, HIT)):
         (v,) = score(_answer(causal=DOWN_HIT.format(100, 90)), replace(RAN, events=events), 1.0).details.collision
         assert (v.reason, v.match, v.score) == ("matched", 1, 1.0), events
 
