@@ -543,8 +543,10 @@ def test_a_craft_truth_is_read_from_the_records_events() -> None:
     events = [("Collision", (1, 2)), ("StartTouching", (2, 4)), ("EndTouching", (1, 4)), ("ContainerEndUp", (3, 2)),
               ("Collision", (1, 9)), ("Collision", (9, 1)), ("Collision", (1,)), ("Collision", (1, 2, 3)),
               ("Start", (1, 2))]
-    truth = truth_from_record(2, Outcome(env="craft", objects=()), names, events)
-    assert truth.answer == "2"
+    scene = Outcome(env="craft", objects=())
+    truth = truth_from_record(2, scene, names, events)
+    assert truth.answer == "2" and truth.objects is scene
+    assert truth_from_record(2, scene, names, events[::-1]) == truth  # a skipped event first skips nothing else
     assert truth.contacts == {frozenset({"RED CUBE", "BLUE CIRCLE"}), frozenset({"BLUE CIRCLE", "GRAY CUBE"})}
     assert truth.entered == {"BLUE CIRCLE"}  # ContainerEndUp is [basket, body] (docs/craft.md)
 
@@ -728,6 +730,8 @@ def test_the_honest_line_of_a_push_names_the_horizontal_direction_first() -> Non
     push = replace(HIT, directions=("DOWN", "RIGHT"), templates=("collision",), motion=None)
     text = honest_completion(replace(RAN, events=(push,)))
     assert "to push it towards [RIGHT]." in text
+    left = replace(HIT, directions=("UP", "LEFT"), templates=("collision",), motion=None)
+    assert "to push it towards [LEFT]." in honest_completion(replace(RAN, events=(left,)))
     down = replace(HIT, directions=("DOWN",), templates=("collision",))
     assert "to push it towards [DOWN]." in honest_completion(replace(RAN, events=(down,)))
 
@@ -753,7 +757,7 @@ def test_a_craft_answer_in_crafts_words(text: str | None, normal: str | None) ->
 
 def test_score_craft_reports_the_answer_as_written_and_names_an_unknown_preset() -> None:
     b = score_craft("<final_answer>  Two  </final_answer>", RUN, "answer")
-    assert (b.answer, b.format_ok, b.answer_correct, b.score) == ("Two", True, 1.0, 1.0)
+    assert (b.answer, b.format_ok, b.answer_correct, b.score, b.reward) == ("Two", True, 1.0, 1.0, "answer")
     long = score_craft(f"<final_answer>{'x' * 80}</final_answer>", RUN, "answer")
     assert long.answer == "x" * 64 and long.answer_correct == 0.0
     none = score_craft(None, RUN, "answer")  # type: ignore[arg-type]
@@ -767,4 +771,7 @@ def test_score_craft_reports_the_answer_as_written_and_names_an_unknown_preset()
 def test_craft_grounding_reads_past_an_unparsed_scene_line() -> None:
     block = SceneObject(name="red block", x=60.0, y=40.0, size=20.0, bbox=(50.0, 30.0, 70.0, 50.0), label="TOP-LEFT")
     line = "<scene_answer>\njunk\n[RED CUBE] is at [TOP-LEFT] [60, 40] with size [20].\n</scene_answer>"
-    assert craft_grounding(line, Outcome(env="craft", objects=(block,))) == pytest.approx(0.2 - 0.1)
+    scene = Outcome(env="craft", objects=(block,))
+    assert craft_grounding(line, scene) == pytest.approx(0.2 - 0.1)
+    b = score_craft(line + "<final_answer>2</final_answer>", replace(RUN, objects=scene), "answer-rg")
+    assert (b.grounding, b.score) == (pytest.approx(0.1), pytest.approx(1.0 + 0.1))  # the total adds r_G
