@@ -254,8 +254,11 @@ class Supervisor(Watchdog):
         with self._work:
             self._restarts[reason] = self._restarts.get(reason, 0) + 1
             slot.last_error = f"{reason} (exit code {code})"
+            mine = k < slot.keep  # else chunk[k] went back to the queue and its other run answers it
             self._put_back_locked(chunk[k + 1 : slot.keep])
             self._end_chunk_locked(slot)
+        if not mine:
+            return
         if reason == ITEM_TIMEOUT:
             message = (
                 f"the worker did not finish this item within {self._config.item_timeout_s:g} s "
