@@ -49,7 +49,10 @@ $(NODE_STAMP): package.json package-lock.json
 	npm ci --ignore-scripts --no-audit --no-fund --loglevel=error
 	touch $(NODE_STAMP)
 
+# Byte-compiled once here: an editable install leaves our modules as source, and with
+# PYTHONDONTWRITEBYTECODE set every `vaora` command and worker would compile them again (~0.2 s each).
 install: $(STAMP) $(NATIVE_STAMP) $(NODE_STAMP)
+	$(BIN)/python -m compileall -q sim service expert
 
 serve: install
 	$(BIN)/vaora serve
@@ -83,7 +86,7 @@ test-integrations: $(INTEG_STAMP)
 	$(INTEG)/bin/python -m pytest -q -p no:cacheprovider -p no:randomly tests/test_client_integrations.py \
 		tests/test_client_verl.py tests/test_client_verl_multiturn.py tests/test_client_trl.py \
 		tests/test_client_trl_multiturn.py tests/test_client_datasets.py tests/test_client_live.py \
-		tests/test_ray_batch.py tests/test_ray_service.py tests/test_ray_service_faults.py
+		tests/test_ray_batch.py tests/test_ray_service.py tests/test_ray_service_faults.py tests/test_ray_service_cancel.py
 	# The long search over the reward grammar (docs/reward.md): minutes, so here rather than in `make test`.
 	$(INTEG)/bin/python -m pytest -q -p no:cacheprovider -m slow tests/test_vaora_honest.py
 	$(MAKE) test-protocols
@@ -113,8 +116,14 @@ test-protocols: install $(OPENENV_STAMP) $(VERIFIERS_STAMP)
 # Mutation testing of the reward's pure code and the claims (mutmut; [tool.mutmut] in pyproject.toml):
 # each mutant is a small change the tests must notice. Long (tens of minutes on 2 cores): not in CI.
 # The score and every survivor's reason are in benchmarks/mutation.md.
+# mutmut runs the tests in a copy of the checkout (mutants/), so the reference data the tests read beside
+# the checkout is named by its settings (their defaults: shared/ beside the checkout).
+MUTATION_DATA := VAORA_PHYRE_DEV=$${VAORA_PHYRE_DEV:-$(CURDIR)/../shared/reference/phyre_dev.jsonl} \
+	VAORA_VTOOLS_DEV=$${VAORA_VTOOLS_DEV:-$(CURDIR)/../shared/reference/vtools_dev.jsonl} \
+	VAORA_PAPER_TEX=$${VAORA_PAPER_TEX:-$(CURDIR)/../shared/paper/vaora-paper.tex}
+
 mutation: install
-	$(BIN)/mutmut run || true
+	$(MUTATION_DATA) $(BIN)/mutmut run --max-children 1 $(MUTANTS) || true
 	$(BIN)/python benchmarks/mutation_summary.py
 
 $(PY310_STAMP): clients/pyproject.toml

@@ -7,8 +7,9 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
+import orjson
 from fastapi.responses import JSONResponse, Response
-from pydantic_core import to_json
+from pydantic_core import to_jsonable_python
 
 from service import logging as service_logging
 from service.errors import ItemError, ServiceError
@@ -16,6 +17,8 @@ from service.http.deps import Runtime, run_jobs
 from service.http.edge.cost import over_budget, same_work
 from service.http.edge.types import Decoded
 from service.http.schemas import ErrorEnvelope
+from service.work import Encoded
+from service.work.jobs import JSON_OPTIONS
 
 ENCODE_SLICE_ITEMS = 256  # results per to_json call of a large answer (see `answer`)
 ERROR_RESPONSES: dict[int | str, dict[str, Any]] = {
@@ -121,11 +124,24 @@ def _log_failures(results: Sequence[Any], batch: bool) -> None:
 
 
 class FastJSONResponse(JSONResponse):
-    """JSON rendered by pydantic-core (Rust), ~10x faster than `json.dumps` on large answers."""
+    """JSON rendered by orjson (~10x faster than `json.dumps` on large answers); a worker's `Encoded`
+    values go in as the bytes they are, anything orjson does not know (models, dataclasses) as pydantic
+    renders it."""
 
     def render(self, content: Any) -> bytes:
         """The body bytes."""
         return to_json(content)
+
+
+def to_json(content: Any) -> bytes:
+    """`content` as JSON bytes: orjson, `Encoded` values embedded as they are (`orjson.Fragment`)."""
+    return orjson.dumps(content, default=_jsonable, option=JSON_OPTIONS | orjson.OPT_PASSTHROUGH_DATACLASS)
+
+
+def _jsonable(obj: Any) -> Any:
+    if isinstance(obj, Encoded):
+        return orjson.Fragment(obj.raw)
+    return to_jsonable_python(obj)
 
 
 async def answer(content: Any) -> Response:
@@ -134,8 +150,8 @@ async def answer(content: Any) -> Response:
     document the answer in OpenAPI.
 
     A large batch is encoded in a thread, `ENCODE_SLICE_ITEMS` results per `to_json` call: each call holds
-    the GIL for its whole run (the answer to 4,096 reward items, 32 MB, is ~0.35 s in one call), so the
-    slices bound what the event loop waits for to one slice (~20 ms).
+    the GIL for its whole run, so the slices bound what the event loop waits for to one slice (the
+    workers' results arrive encoded, so a slice is mostly copying bytes).
     """
     results = content.get("results") if isinstance(content, dict) else None
     if not isinstance(results, list) or len(results) <= ENCODE_SLICE_ITEMS:
