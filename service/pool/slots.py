@@ -258,7 +258,6 @@ class Supervisor(Watchdog):
             mine = k < slot.keep
             self._restarts[reason] = self._restarts.get(reason, 0) + 1
             slot.last_error = f"{reason} (exit code {code})"
-            mine = k < slot.keep  # else chunk[k] went back to the queue and its other run answers it
             self._put_back_locked(chunk[k + 1 : slot.keep])
             self._end_chunk_locked(slot)
         if not mine:
