@@ -4,6 +4,7 @@ not a user's benchmark run weeks later. (Running them is `benchmarks/`' business
 from __future__ import annotations
 
 import importlib.util
+import re
 from pathlib import Path
 
 import pytest
@@ -23,4 +24,7 @@ def test_benchmark_script_imports(script: Path, monkeypatch: pytest.MonkeyPatch)
     assert spec is not None and spec.loader is not None
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)  # top-level imports only; `main()` runs under `__main__`
-    assert callable(getattr(module, "main", None)) or script.name == "phyre_official.py", script.name
+    if not callable(getattr(module, "main", None)):  # a helper module: another benchmark must use it
+        uses = re.compile(rf"^\s*(from {script.stem} import|import {script.stem}\b)", re.M)
+        users = [p.name for p in SCRIPTS if p != script and uses.search(p.read_text())]
+        assert users, f"{script.name} has no main() and no benchmark imports it"
