@@ -66,7 +66,12 @@ def fetch(cache: Path) -> Path:
             members = [m for m in archive.getmembers() if m.isfile() and _wanted(m.name)]
             for member in members:
                 member.name = member.name[len(ROOT):]
-            archive.extractall(source, members=members, filter="data")
+                if member.name.startswith("/") or ".." in Path(member.name).parts:
+                    raise SystemExit(f"{SDIST}: member {member.name!r} leaves the source folder")
+            # The "data" filter where this Python has it (3.11.4+; Debian 12's python3 is 3.11.2): the
+            # members are plain files of checked names either way.
+            safe = {"filter": "data"} if hasattr(tarfile, "data_filter") else {}
+            archive.extractall(source, members=members, **safe)
     stamp.write_text(SHA256 + "\n")
     return source
 
