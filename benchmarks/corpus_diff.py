@@ -9,7 +9,8 @@ Usage:
 normalised actions, pixel actions, some out of range or overlapping a body, a few malformed lines) and
 as many /reward lines (the load benchmark's full completion with those actions, a completion without an
 action, one with a malformed action; experts `sim`, `none` and, for a tenth, the learned `dqn`). `run`
-answers both files with `vaora simulate` and `vaora reward` (2 workers) into OUT_DIR; run it once per
+answers both files with `vaora simulate` and `vaora reward` (2 workers) and as one batch each through
+`POST /simulate` and `POST /reward` of a server it starts, into OUT_DIR; run it once per
 checkout (e.g. `PYTHONPATH=OTHER_CHECKOUT python OTHER_CHECKOUT/benchmarks/corpus_diff.py run ...`).
 `diff` compares the two outputs line by line as JSON values (every number exactly) and prints one JSON
 line with the count of lines that differ; it exits 1 when any does.
@@ -69,18 +70,36 @@ def write(folder: Path, items: int) -> None:
 
 
 def run(corpus: Path, out: Path) -> None:
-    """Both files through this checkout's `vaora simulate` and `vaora reward`."""
+    """Both files through this checkout's `vaora simulate` and `vaora reward`, and as one batch each
+    through its `POST /simulate` and `POST /reward` (a server it starts)."""
     out.mkdir(parents=True, exist_ok=True)
     for name in ("simulate", "reward"):
         subprocess.run([sys.executable, "-m", "service", name, "--workers", "2", "--input", str(corpus / f"{name}.jsonl"),
                         "--output", str(out / f"{name}.jsonl"), "--overwrite", "--quiet"], check=True, cwd=ROOT)
+    import httpx
+
+    sys.path.insert(0, str(ROOT / "benchmarks"))
+    from load import start_server
+
+    url, server = start_server(2, "sim")
+    try:
+        for name in ("simulate", "reward"):
+            items = [{k: v for k, v in json.loads(line).items() if k != "id"}
+                     for line in (corpus / f"{name}.jsonl").read_text().splitlines()]
+            results = httpx.post(f"{url}/{name}", json={"items": items}, timeout=600).json()["results"]
+            (out / f"http_{name}.jsonl").write_text("".join(json.dumps(r) + "\n" for r in results))
+    finally:
+        server.terminate()
+        server.wait(60)
 
 
 def diff(a: Path, b: Path) -> int:
     """Lines whose JSON values differ, per file; prints one JSON line."""
     result: dict = {"benchmark": "corpus_diff", "a": str(a), "b": str(b)}
     differ = 0
-    for name in ("simulate", "reward"):
+    for name in ("simulate", "reward", "http_simulate", "http_reward"):
+        if not (a / f"{name}.jsonl").exists():
+            continue
         left = [json.loads(line) for line in (a / f"{name}.jsonl").read_text().splitlines()]
         right = [json.loads(line) for line in (b / f"{name}.jsonl").read_text().splitlines()]
         bad = [i for i, (x, y) in enumerate(zip(left, right, strict=True)) if x != y]
