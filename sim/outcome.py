@@ -9,6 +9,27 @@ from typing import Any
 from sim import claims
 
 
+class _Fields:
+    """Pickled as (class, its init fields' values): the dataclass default for frozen slotted classes calls
+    `fields()` for every object on both ends, most of what pickling an outcome costs (a worker's outcome
+    cache measures each one by its pickle)."""
+
+    __slots__ = ()
+    _init: tuple[str, ...] = ()
+
+    def __reduce__(self) -> tuple[Any, tuple[Any, ...]]:
+        return type(self), tuple(getattr(self, name) for name in self._init)
+
+
+def _pickled_by_fields(cls: type) -> type:
+    """Record a dataclass's init fields for `_Fields.__reduce__` (what is not an init field, e.g.
+    `Outcome.derived`, is left out, as `dataclasses.replace` leaves it out)."""
+    from dataclasses import fields
+
+    cls._init = tuple(f.name for f in fields(cls) if f.init)
+    return cls
+
+
 class SimulationStatus(IntEnum):
     """PHYRE's statuses (`phyre/action_simulator.py:44-51`); stability variants are not used."""
 
@@ -25,8 +46,9 @@ class SimulationStatus(IntEnum):
         return self is SimulationStatus.INVALID
 
 
+@_pickled_by_fields
 @dataclass(frozen=True, slots=True)
-class SceneObject:
+class SceneObject(_Fields):
     """An initial-scene object (walls excluded), in image pixels."""
 
     name: str
@@ -38,8 +60,9 @@ class SceneObject:
     index: int | None = None
 
 
+@_pickled_by_fields
 @dataclass(frozen=True, slots=True)
-class Action:
+class Action(_Fields):
     """The action object as executed: centre and radius in image pixels (r = 0 for a tool)."""
 
     x: float
@@ -48,8 +71,9 @@ class Action:
     tool: str | None = None
 
 
+@_pickled_by_fields
 @dataclass(frozen=True, slots=True)
-class Event:
+class Event(_Fields):
     """A collision event.
 
     `subject` is ACTION (the action object's first collision with a non-wall body) or CHAIN (the
@@ -93,8 +117,9 @@ class Event:
         return claims.templates(self.subject.upper(), self.target, static, dirs, turn), dirs
 
 
+@_pickled_by_fields
 @dataclass(frozen=True, slots=True)
-class Placement:
+class Placement(_Fields):
     """Where the action object sits relative to one reference (an object, or WHOLE SCENE)."""
 
     reference: str
@@ -102,8 +127,9 @@ class Placement:
     index: int | None = None
 
 
+@_pickled_by_fields
 @dataclass(frozen=True, slots=True)
-class Outcome:
+class Outcome(_Fields):
     """The outcome of one action on one task. `to_dict()` is the JSON form in docs/outcome.md.
 
     Immutable (frozen, its collections tuples), so what the rewards derive from it is derived once
