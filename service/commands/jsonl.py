@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import re
 import sys
 from collections import Counter, deque
 from collections.abc import Callable, Iterable, Iterator
@@ -19,6 +20,7 @@ import orjson
 
 from service.errors import ItemError, item_error
 
+_LONG_DIGITS = re.compile(r"\d{19}")  # an integer past 64 bits may be in the line
 CHUNK_LINES = 256  # lines read and submitted to the pool at once
 PASSTHROUGH = "id"  # the one key a line may add to the item's: echoed, never read
 
@@ -39,16 +41,19 @@ def line_job(line: str, model: type, to_job: Callable[[Any], Any]) -> Any:
 
 
 def loads(line: str) -> Any:
-    """A line's JSON value: orjson for what it reads, else `json` (NaN and Infinity read as NaN, so the
-    item's validation names the field; integers past 64 bits; its error messages).
+    """A line's JSON value: orjson for what it reads as `json` does, else `json` (NaN and Infinity read as
+    NaN, so the item's validation names the field; its error messages; integers of 19 digits or more,
+    which orjson would read as floats).
 
     Raises:
         ValueError: not JSON.
     """
-    try:
-        return orjson.loads(line)
-    except orjson.JSONDecodeError:
-        return json.loads(line, parse_constant=lambda name: float("nan"))
+    if _LONG_DIGITS.search(line) is None:
+        try:
+            return orjson.loads(line)
+        except orjson.JSONDecodeError:
+            pass
+    return json.loads(line, parse_constant=lambda name: float("nan"))
 
 
 def dumps(record: dict[str, Any]) -> str:
