@@ -1,8 +1,13 @@
-"""What /proc says of a process and its children (Linux): their pids, CPU seconds and resident memory."""
+"""What /proc says of a process and its children (Linux): their pids, CPU seconds and resident memory.
+
+Usage: python benchmarks/procs.py PID  (one JSON line: the process and each child, CPU s and RSS MB)
+"""
 
 from __future__ import annotations
 
+import json
 import os
+import sys
 from pathlib import Path
 
 TICKS = os.sysconf("SC_CLK_TCK")
@@ -45,3 +50,14 @@ def command(pid: int) -> str:
         return Path(f"/proc/{pid}/cmdline").read_bytes().replace(b"\0", b" ").decode(errors="replace").strip()
     except OSError:
         return ""
+
+
+def main() -> None:
+    """One JSON line about a process and its children."""
+    pid = int(sys.argv[1])
+    print(json.dumps({str(p): {"command": command(p)[:120], "cpu_s": cpu_seconds(p), "rss_mb": round(rss_mb(p), 1)}
+                      for p in (pid, *children(pid))}))
+
+
+if __name__ == "__main__":
+    main()
