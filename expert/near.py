@@ -55,10 +55,10 @@ def perturb(centres: np.ndarray, n: int, seed: tuple[int, ...], sigmas: tuple[fl
 
 
 def _shard(task_ids: tuple[str, ...], rows: np.ndarray, centres: list[np.ndarray], per_task: int,
-           round_: int) -> dict:
+           round_: int, sigmas: tuple[float, ...] = SIGMAS) -> dict:
     out: dict[str, list] = {"rows": [], "actions": [], "statuses": [], "sigma": [], "centre": []}
     for task_id, row, c in zip(task_ids, rows, centres, strict=True):
-        actions, sigma, centre = perturb(c, per_task, (NEAR_SEED, round_, int(row)))
+        actions, sigma, centre = perturb(c, per_task, (NEAR_SEED, round_, int(row)), sigmas)
         out["rows"].append(np.full(per_task, row, np.int32))
         out["actions"].append(actions)
         out["statuses"].append(statuses_of(task_id, actions))
@@ -82,11 +82,13 @@ def solving_actions(cache_dir: Path, task_ids: tuple[str, ...] | None = None) ->
 
 
 def build(cache_dir: Path = DEFAULT_CACHE_DIR, per_task: int = 64, jobs: int = 1, round_: int = 0,
-          progress: bool = True, engine: str | None = None, task_ids: tuple[str, ...] | None = None) -> int:
+          progress: bool = True, engine: str | None = None, task_ids: tuple[str, ...] | None = None,
+          sigmas: tuple[float, ...] = SIGMAS) -> int:
     """Simulate the missing near-solution shards of one round; returns the shards written.
 
     Centres: the solving actions the cache holds when the round starts, earlier rounds' included
-    (for `task_ids` only, if given). `engine`: see `expert.cache.claim`.
+    (for `task_ids` only, if given). `sigmas`: the scales drawn from (recorded per draw). `engine`: see
+    `expert.cache.claim`.
     """
     tag = engine_tag(claim(cache_dir, engine)["engine"])
     ids = all_task_ids()
@@ -102,7 +104,7 @@ def build(cache_dir: Path = DEFAULT_CACHE_DIR, per_task: int = 64, jobs: int = 1
                 b = queue.pop(0)
                 rows = np.array([r for r in range(b * TASKS_PER_SHARD, (b + 1) * TASKS_PER_SHARD) if r in centres])
                 fut = pool.submit(_shard, tuple(ids[r] for r in rows), rows, [centres[int(r)] for r in rows],
-                                  per_task, round_)
+                                  per_task, round_, tuple(sigmas))
                 running[fut] = b
             done, _ = wait(running, return_when=FIRST_COMPLETED)
             for fut in done:

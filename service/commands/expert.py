@@ -32,6 +32,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--reverse", action="store_true", help="fill targeted shards from the other end (a 2nd process)")
     p.add_argument("--near", type=int, default=0,
                    help="instead: this many perturbations per task of the solving actions the cache holds")
+    p.add_argument("--sigmas", type=float, nargs="+", default=None, metavar="SIGMA",
+                   help="--near: the perturbation scales drawn from (default 0.01 0.03 0.05)")
     p.add_argument("--train-tasks-of", default=None, metavar="SPLIT",
                    help="--targeted/--near: only the training tasks of this split (e.g. cross1)")
     p.add_argument("--engine", choices=("native", "pybox2d"), default=None,
@@ -114,7 +116,8 @@ def _build_cache(args: argparse.Namespace) -> int:
     if args.near:
         from expert import near
 
-        written = near.build(args.dir, args.near, args.jobs, args.round, engine=args.engine, task_ids=tasks)
+        written = near.build(args.dir, args.near, args.jobs, args.round, engine=args.engine, task_ids=tasks,
+                             sigmas=tuple(args.sigmas) if args.sigmas else near.SIGMAS)
         print(json.dumps({"cache": str(args.dir), "near_per_task": args.near, "shards_written": written}))
         return 0
     if args.targeted:
