@@ -27,6 +27,7 @@ from sim.phyre.tasks import all_task_ids
 
 SIGMAS = (0.01, 0.03, 0.05)  # the scales a policy's GRPO group spreads over (normalised units)
 NEAR_SEED = 20_261_218  # seed family of the perturbations (apart from every held-out set's)
+BALANCE_RADIUS = 0.1  # `balanced` rounds: solving actions closer than this count as one region
 
 
 @dataclass(frozen=True, slots=True)
@@ -45,20 +46,30 @@ def shard_path(cache_dir: Path, round_: int, task_block: int) -> Path:
     return cache_dir / f"n{round_:02d}-t{task_block:03d}.npz"
 
 
-def perturb(centres: np.ndarray, n: int, seed: tuple[int, ...], sigmas: tuple[float, ...] = SIGMAS) -> tuple:
-    """n perturbations of rows of `centres` (each drawn uniformly): actions, sigmas, centres."""
+def region_weights(centres: np.ndarray, radius: float = BALANCE_RADIUS) -> np.ndarray:
+    """Probabilities over `centres` inversely proportional to how many of them lie within `radius`: each
+    solving region gets about the same share of draws, however densely earlier rounds sampled it."""
+    crowd = (np.sqrt(((centres[:, None] - centres[None]) ** 2).sum(-1)) < radius).sum(1)
+    return (1.0 / crowd) / (1.0 / crowd).sum()
+
+
+def perturb(centres: np.ndarray, n: int, seed: tuple[int, ...], sigmas: tuple[float, ...] = SIGMAS,
+            balanced: bool = False) -> tuple:
+    """n perturbations of rows of `centres` (each drawn uniformly, or by `region_weights` when
+    `balanced`): actions, sigmas, centres."""
     rng = np.random.default_rng(list(seed))
-    which = rng.integers(len(centres), size=n)
+    which = (rng.choice(len(centres), size=n, p=region_weights(centres)) if balanced
+             else rng.integers(len(centres), size=n))
     sigma = np.asarray(sigmas)[rng.integers(len(sigmas), size=n)]
     actions = np.clip(centres[which] + rng.normal(size=(n, 3)) * sigma[:, None], 0.0, 1.0)
     return actions, sigma, centres[which]
 
 
 def _shard(task_ids: tuple[str, ...], rows: np.ndarray, centres: list[np.ndarray], per_task: int,
-           round_: int, sigmas: tuple[float, ...] = SIGMAS) -> dict:
+           round_: int, sigmas: tuple[float, ...] = SIGMAS, balanced: bool = False) -> dict:
     out: dict[str, list] = {"rows": [], "actions": [], "statuses": [], "sigma": [], "centre": []}
     for task_id, row, c in zip(task_ids, rows, centres, strict=True):
-        actions, sigma, centre = perturb(c, per_task, (NEAR_SEED, round_, int(row)), sigmas)
+        actions, sigma, centre = perturb(c, per_task, (NEAR_SEED, round_, int(row)), sigmas, balanced)
         out["rows"].append(np.full(per_task, row, np.int32))
         out["actions"].append(actions)
         out["statuses"].append(statuses_of(task_id, actions))
@@ -83,12 +94,12 @@ def solving_actions(cache_dir: Path, task_ids: tuple[str, ...] | None = None) ->
 
 def build(cache_dir: Path = DEFAULT_CACHE_DIR, per_task: int = 64, jobs: int = 1, round_: int = 0,
           progress: bool = True, engine: str | None = None, task_ids: tuple[str, ...] | None = None,
-          sigmas: tuple[float, ...] = SIGMAS) -> int:
+          sigmas: tuple[float, ...] = SIGMAS, balanced: bool = False) -> int:
     """Simulate the missing near-solution shards of one round; returns the shards written.
 
     Centres: the solving actions the cache holds when the round starts, earlier rounds' included
-    (for `task_ids` only, if given). `sigmas`: the scales drawn from (recorded per draw). `engine`: see
-    `expert.cache.claim`.
+    (for `task_ids` only, if given). `sigmas`: the scales drawn from (recorded per draw). `balanced`:
+    centres drawn by `region_weights`. `engine`: see `expert.cache.claim`.
     """
     tag = engine_tag(claim(cache_dir, engine)["engine"])
     ids = all_task_ids()
@@ -104,7 +115,7 @@ def build(cache_dir: Path = DEFAULT_CACHE_DIR, per_task: int = 64, jobs: int = 1
                 b = queue.pop(0)
                 rows = np.array([r for r in range(b * TASKS_PER_SHARD, (b + 1) * TASKS_PER_SHARD) if r in centres])
                 fut = pool.submit(_shard, tuple(ids[r] for r in rows), rows, [centres[int(r)] for r in rows],
-                                  per_task, round_, tuple(sigmas))
+                                  per_task, round_, tuple(sigmas), balanced)
                 running[fut] = b
             done, _ = wait(running, return_when=FIRST_COMPLETED)
             for fut in done:

@@ -33,15 +33,20 @@ def shard_path(cache_dir: Path, round_: int, task_block: int) -> Path:
     return cache_dir / f"x{round_:02d}-t{task_block:03d}.npz"
 
 
-def proposal(expert, task_id: str, candidates: int) -> tuple[np.ndarray, np.ndarray]:
-    """Columns (>= FIRST_TARGET_COLUMN, valid in the task) and their proposal probabilities q."""
+def proposal(expert, task_id: str, candidates: int, known: np.ndarray | None = None,
+             away: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+    """Columns (>= FIRST_TARGET_COLUMN, valid in the task) and their proposal probabilities q; with
+    `away` > 0, only columns farther than `away` from every `known` solving action (k x 3) of the task,
+    so the draws look for solving regions the cache has not found yet."""
     cols = np.arange(FIRST_TARGET_COLUMN, candidates)
     actions = action_set()[cols]
     ok = valid_mask(load_scene(task_id), actions)
+    if away > 0 and known is not None and len(known):
+        ok &= np.sqrt(((actions[:, None] - known[None]) ** 2).sum(-1)).min(1) > away
     cols = cols[ok]
     p = expert.p_success(task_id, actions[ok])
     w = np.maximum(p, 1e-6) ** (1.0 / TEMPERATURE)
-    return cols, w / w.sum()
+    return cols, w / max(w.sum(), 1e-300)
 
 
 def draw(cols: np.ndarray, q: np.ndarray, k: int, seed: int) -> np.ndarray:
@@ -52,14 +57,14 @@ def draw(cols: np.ndarray, q: np.ndarray, k: int, seed: int) -> np.ndarray:
 
 
 def _shard(task_ids: tuple[str, ...], rows: np.ndarray, weights: str, per_task: int, candidates: int,
-           round_: int) -> dict:
+           round_: int, known: list[np.ndarray | None] | None = None, away: float = 0.0) -> dict:
     from expert.weights import load_path
 
     torch.set_num_threads(1)
     expert = load_path(Path(weights))
     out_rows, out_cols, out_status, out_q = [], [], [], []
-    for task_id, row in zip(task_ids, rows, strict=True):
-        cols, q = proposal(expert, task_id, candidates)
+    for i, (task_id, row) in enumerate(zip(task_ids, rows, strict=True)):
+        cols, q = proposal(expert, task_id, candidates, None if known is None else known[i], away)
         pick = draw(cols, q, per_task, seed=int(row) * 100 + round_)
         statuses = simulate_block([task_id], action_set()[cols[pick]])[0]
         out_rows.append(np.full(len(pick), row))
@@ -72,9 +77,12 @@ def _shard(task_ids: tuple[str, ...], rows: np.ndarray, weights: str, per_task: 
 
 def build(weights: Path, cache_dir: Path = DEFAULT_CACHE_DIR, per_task: int = 32, candidates: int = 4096,
           jobs: int = 1, round_: int = 0, progress: bool = True, reverse: bool = False,
-          engine: str | None = None, task_ids: tuple[str, ...] | None = None) -> int:
+          engine: str | None = None, task_ids: tuple[str, ...] | None = None, away: float = 0.0) -> int:
     """Simulate the missing targeted shards of one round (proposal from checkpoint `weights`).
 
+    `away` > 0: candidates within that distance of a solving action the cache holds when the round
+    starts are left out (`proposal`); the cache's solving actions are found without any of this
+    round's outcomes, so which action is simulated still never depends on its own outcome.
     `reverse` walks the shards from the other end, so a second process can fill the same round.
     `engine`: see `expert.cache.claim`. `task_ids`: only the shards holding these tasks, and only
     these tasks' rows (a cross split's training tasks, so that no test task is simulated).
@@ -82,6 +90,10 @@ def build(weights: Path, cache_dir: Path = DEFAULT_CACHE_DIR, per_task: int = 32
     tag = engine_tag(claim(cache_dir, engine)["engine"])
     keep = None if task_ids is None else set(task_ids)
     ids = all_task_ids()
+    if away > 0:
+        from expert.near import solving_actions
+
+        known = solving_actions(cache_dir)
     blocks = -(-len(ids) // TASKS_PER_SHARD)
     per_template = 4  # strided like the uniform shards: a partial round covers every template
     order = sorted(range(blocks), key=lambda t: (t % per_template, t))
@@ -102,7 +114,7 @@ def build(weights: Path, cache_dir: Path = DEFAULT_CACHE_DIR, per_task: int = 32
                     if not len(rows):
                         continue
                 fut = pool.submit(_shard, tuple(ids[r] for r in rows), rows, str(weights), per_task, candidates,
-                                  round_)
+                                  round_, [known.get(int(r)) for r in rows] if away > 0 else None, away)
                 running[fut] = b
             done, _ = wait(running, return_when=FIRST_COMPLETED)
             for fut in done:

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 import torch
 
-from expert import heldout, stacked, targeted
+from expert import heldout, near, stacked, targeted
 from expert.cache import NOT_SOLVED, SOLVED, action_set
 from expert.model import ExpertNet, ModelConfig, save_checkpoint
 from expert.objects import FAR, SceneArrays, relations, scene_arrays
@@ -166,3 +166,25 @@ def test_every_ball_over_a_body_has_a_first_hit() -> None:
     assert has_candidate.sum() > len(tasks)  # the grid does reach over bodies
     assert torch.equal(first.any(-1), has_candidate)
     assert not (first & ~candidate).any()
+
+def test_an_away_proposal_leaves_out_candidates_near_known_solutions(tmp_path: Path) -> None:
+    _tiny_checkpoint(tmp_path / "net.pt", (TASK,))
+    expert = load_path(tmp_path / "net.pt")
+    known = np.array([[0.5, 0.5, 0.5]])
+    cols, q = targeted.proposal(expert, TASK, 2048, known, away=0.2)
+    dist = np.sqrt(((action_set()[cols] - known) ** 2).sum(-1))
+    all_cols, all_q = targeted.proposal(expert, TASK, 2048)
+    assert (dist > 0.2).all() and set(cols) < set(all_cols)  # the ball of radius 0.2 holds ~3% of the cube
+    kept = np.isin(all_cols, cols)
+    assert np.isclose(q.sum(), 1.0) and np.allclose(q, all_q[kept] / all_q[kept].sum())  # q ∝ p on the rest
+
+
+def test_balanced_centres_give_each_solving_region_the_same_share() -> None:
+    # Nine solving actions crowd one region, one stands alone far away: each region should get half the draws.
+    rng = np.random.default_rng(5)
+    centres = np.concatenate([0.2 + rng.normal(scale=0.01, size=(9, 3)), [[0.8, 0.8, 0.8]]])
+    w = near.region_weights(centres)
+    assert np.isclose(w[:9].sum(), 0.5) and np.isclose(w[9], 0.5)
+    _, _, chosen = near.perturb(centres, 4000, (1, 2, 3), balanced=True)
+    alone = (chosen == centres[9]).all(1).mean()
+    assert 0.45 < alone < 0.55  # 4,000 draws: a standard error of 0.008

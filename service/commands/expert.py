@@ -34,6 +34,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                    help="instead: this many perturbations per task of the solving actions the cache holds")
     p.add_argument("--sigmas", type=float, nargs="+", default=None, metavar="SIGMA",
                    help="--near: the perturbation scales drawn from (default 0.01 0.03 0.05)")
+    p.add_argument("--balanced", action="store_true",
+                   help="--near: draw centres so each solving region gets about the same share")
+    p.add_argument("--away", type=float, default=0.0, metavar="DIST",
+                   help="--targeted: only candidates farther than DIST from every solving action the cache holds")
     p.add_argument("--train-tasks-of", default=None, metavar="SPLIT",
                    help="--targeted/--near: only the training tasks of this split (e.g. cross1)")
     p.add_argument("--engine", choices=("native", "pybox2d"), default=None,
@@ -117,7 +121,7 @@ def _build_cache(args: argparse.Namespace) -> int:
         from expert import near
 
         written = near.build(args.dir, args.near, args.jobs, args.round, engine=args.engine, task_ids=tasks,
-                             sigmas=tuple(args.sigmas) if args.sigmas else near.SIGMAS)
+                             sigmas=tuple(args.sigmas) if args.sigmas else near.SIGMAS, balanced=args.balanced)
         print(json.dumps({"cache": str(args.dir), "near_per_task": args.near, "shards_written": written}))
         return 0
     if args.targeted:
@@ -127,7 +131,7 @@ def _build_cache(args: argparse.Namespace) -> int:
             print("--targeted needs --proposal CHECKPOINT", file=sys.stderr)
             return 2
         written = targeted.build(args.proposal, args.dir, args.targeted, args.candidates, args.jobs, args.round,
-                                 reverse=args.reverse, engine=args.engine, task_ids=tasks)
+                                 reverse=args.reverse, engine=args.engine, task_ids=tasks, away=args.away)
         print(json.dumps({"cache": str(args.dir), "targeted_per_task": args.targeted, "shards_written": written}))
         return 0
 
@@ -195,11 +199,12 @@ def _memory(args: argparse.Namespace) -> int:
     engine = ", ".join(f"{k} {v}" for k, v in meta["engine"].items())
     note = (f"{MEMORY_NOTE}\n- {report['rollouts']:,} rollouts of {report['tasks']:,} training tasks of `{args.split}` "
             f"(cache `{_shown(args.dir)}`, {report['near_rollouts']:,} near-solution rollouts in it), labelled by "
-            f"[{engine}].\n- Fitted by leave-one-out log-loss: bandwidth {report['bandwidth']}, prior {report['prior']} "
-            f"rollouts, radius weight {report['r_scale']} (log-loss {report['loo_logloss']} vs the network's "
-            f"{report['net_logloss']} on those rollouts).\n- Command: `{report['command']}`\n")
+            f"[{engine}].\n- Each task's kernel fitted by leave-one-out log-loss ({report['tasks_fitted']:,} tasks; "
+            f"median bandwidths x / y / r {' / '.join(str(v) for v in report['median_bandwidths'])}, median prior "
+            f"{report['median_prior']} rollouts): log-loss {report['loo_logloss_fitted']} vs the network's "
+            f"{report['net_logloss']} on those rollouts.\n- Command: `{report['command']}`\n")
     args.out.with_suffix(".md").write_text(text + note)
-    print(json.dumps({k: v for k, v in report.items() if k != "grid"}))
+    print(json.dumps(report))
     return 0
 
 
