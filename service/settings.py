@@ -123,8 +123,8 @@ class Settings(BaseSettings):
     max_header_bytes: int = Field(64 * 1024, ge=1024)
     """A request line and headers past this many bytes get 431 (the connection closes)."""
     max_rollouts_per_request: int = Field(8192, ge=1)
-    """Rollouts one request may cost (1 per simulated item, 1 + K per Monte-Carlo or hybrid item); past
-    it 413 before anything is queued."""
+    """Rollouts one request may cost (1 per simulated item or PNG, 169 per GIF, 1 + K per Monte-Carlo or
+    hybrid item); past it 413 before anything is queued."""
     readyz_detail: bool = False
     """With no API key set, `/readyz` shows worker PIDs and error text (debugging); with a key set they
     are shown to a caller with a valid key only."""
@@ -148,6 +148,11 @@ class Settings(BaseSettings):
     """Most actions in one `/dqn` call (413 past it)."""
     outcome_cache_size: int = Field(16_384, ge=0)
     """Outcomes each worker keeps, keyed by (env, task, action, space, tool)."""
+    cache_mb: float = Field(64.0, ge=0, allow_inf_nan=False)
+    """Megabytes those outcomes may take in each worker (least recently used go first; 0: no cache)."""
+    worker_max_rss_mb: float = Field(0.0, ge=0, allow_inf_nan=False)
+    """A worker whose resident memory passes this many megabytes is replaced between chunks (nothing is
+    lost; 0: never; the process backend only)."""
     chunk_items: int = Field(16, ge=1)
     """Most items sent to a worker at once."""
     graceful_timeout_s: float = Field(30.0, ge=0)
