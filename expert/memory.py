@@ -26,7 +26,8 @@ from __future__ import annotations
 
 import itertools
 from collections import OrderedDict
-from dataclasses import dataclass
+from contextlib import suppress
+from dataclasses import dataclass, field
 
 import numpy as np
 import torch
@@ -55,6 +56,8 @@ class Memory:
     solved: np.ndarray  # M float32 (0 or 1)
     bandwidths: np.ndarray  # T x 3 float64
     priors: np.ndarray  # T float64
+    # Lookups built on first use (task -> row; task -> cell keys), kept with the memory they describe.
+    _cache: dict = field(default_factory=dict, compare=False, repr=False)
 
     @staticmethod
     def isotropic(task_ids: tuple[str, ...], starts: np.ndarray, actions: np.ndarray, solved: np.ndarray, h: float,
@@ -117,16 +120,13 @@ class Memory:
                       state["bandwidths"].numpy().astype(np.float64), state["priors"].numpy().astype(np.float64))
 
 
-_INDEX: dict[int, dict[str, int]] = {}
-_CELLS: OrderedDict = OrderedDict()  # (memory, task) -> sorted keys of the cells a query must be in
-_CELLS_KEPT = 512
+_CELLS_KEPT = 512  # tasks whose cell keys a memory keeps at once
 
 
 def _index(memory: Memory) -> dict[str, int]:
-    key = id(memory.starts)
-    if key not in _INDEX:
-        _INDEX[key] = {t: i for i, t in enumerate(memory.task_ids)}
-    return _INDEX[key]
+    if "index" not in memory._cache:
+        memory._cache["index"] = {t: i for i, t in enumerate(memory.task_ids)}
+    return memory._cache["index"]
 
 
 def _cells(actions: np.ndarray, h: np.ndarray) -> np.ndarray:
@@ -141,14 +141,14 @@ def _pack(cells: np.ndarray) -> np.ndarray:
 
 def _cell_keys(memory: Memory, task_id: str, mem: np.ndarray, h: np.ndarray) -> np.ndarray:
     """Packed cells within one cell of a remembered action: a query closer than the cutoff to one lies in them."""
-    key = (id(memory.starts), task_id)
-    if key in _CELLS:
-        _CELLS.move_to_end(key)
-        return _CELLS[key]
-    keys = np.unique(_pack(_cells(mem, h)[:, None] + _OFFSETS[None]))
-    _CELLS[key] = keys
-    if len(_CELLS) > _CELLS_KEPT:
-        _CELLS.popitem(last=False)
+    cells = memory._cache.setdefault("cells", OrderedDict())
+    keys = cells.get(task_id)
+    if keys is None:  # oldest first out; a race between threads costs a recomputation, never a wrong key
+        keys = np.unique(_pack(_cells(mem, h)[:, None] + _OFFSETS[None]))
+        cells[task_id] = keys
+        with suppress(KeyError):
+            while len(cells) > _CELLS_KEPT:
+                cells.popitem(last=False)
     return keys
 
 
