@@ -64,7 +64,10 @@ browser:
 
 # Tests run in a random order (pytest-randomly), a new seed each run unless SEED=N is given; the seed
 # is printed first, so `make test SEED=N` reruns a failure in the same order.
-SEED ?= $(shell $(PYTHON) -c 'import random; print(random.randrange(10**6))')
+# (`:=`, so it is drawn once: the seed printed is the seed the run uses)
+ifeq ($(origin SEED), undefined)
+SEED := $(shell $(PYTHON) -c 'import random; print(random.randrange(10**6))')
+endif
 test: install browser
 	@echo "test order: --randomly-seed=$(SEED)  (rerun this order: make test SEED=$(SEED))"
 	$(BIN)/python -m pytest -q -m 'not slow' -p randomly --randomly-seed=$(SEED)
