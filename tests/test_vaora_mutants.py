@@ -259,7 +259,8 @@ def test_any_non_finite_coordinate_is_refused_wherever_it_is() -> None:
                          action=Action(50, 40, 10),
                          status=SimulationStatus.NOT_SOLVED, events=(HIT,))
     bad_event = Outcome(env="phyre", objects=(BALL,), events=(replace(HIT, point=(math.inf, 90.0)),))
-    for outcome in (bad_object, bad_event):
+    bad_centre = Outcome(env="phyre", objects=(replace(BALL, x=math.nan),))  # its 3x3 label cannot be read
+    for outcome in (bad_object, bad_event, bad_centre):
         with pytest.raises(ValueError, match="^outcome holds a non-finite coordinate; objects, events and action"):
             read_truth(outcome)
 

@@ -155,6 +155,9 @@ def truth_of(outcome: Outcome) -> Truth:
     return truth
 
 
+NON_FINITE = "outcome holds a non-finite coordinate; objects, events and action must be finite"
+
+
 def read_truth(outcome: Outcome) -> Truth:
     """The Truth of an outcome, read from it (`truth_of` reads it once per outcome).
 
@@ -169,6 +172,8 @@ def read_truth(outcome: Outcome) -> Truth:
     for k, o in enumerate(outcome.objects):
         x0, y0, x1, y1 = o.bbox
         total += o.x + o.y + o.size + x0 + y0 + x1 + y1
+        if not math.isfinite(total):  # before the labels, which cannot place a non-finite point
+            raise ValueError(NON_FINITE)
         name = norm_name(o.name)
         x, y, size = clip(o.x), clip(o.y), clip(o.size)
         visible = on_screen(o.bbox)
@@ -191,7 +196,7 @@ def read_truth(outcome: Outcome) -> Truth:
     if action is not None:
         total += action.x + action.y
     if not math.isfinite(total):
-        raise ValueError("outcome holds a non-finite coordinate; objects, events and action must be finite")
+        raise ValueError(NON_FINITE)
     executed = action is not None and outcome.status is not SimulationStatus.INVALID
     return Truth(tuple(objects), {k: tuple(v) for k, v in by_name.items()}, tuple(events),
                  (action.x, action.y) if executed else None,  # type: ignore[union-attr]
