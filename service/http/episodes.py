@@ -20,19 +20,18 @@ from service.http.deps import Runtime, run_jobs
 from service.http.edge import decode
 from service.errors import ItemError, from_sim_error, item_error
 from service.http.routes.common import run_items
-from service.http.schemas.feedback import MAX_ATTEMPTS, AttemptIn
-from service.http.schemas.requests import Expert, ExpertSplit, Name, Reward, RewardConfigIn, TaskId, StrictIn
+from service.http.schemas.feedback import MAX_ATTEMPTS, AttemptIn, EpisodeOptionsIn
+from service.http.schemas.requests import Name, TaskId
 from service.sessions import Episode, EpisodeSpec, SessionError, SessionStore
 from service.http.strict import validate
-from service.vaora.episode import DEFAULT_DISCOUNT
 from service.work import RenderJob
 
 # K when a reset names none: the paper's middle Pass@k (k in {1, 3, 5}), as vaora-client's TRL episodes.
 DEFAULT_MAX_ATTEMPTS = 3
-OPTION_FIELDS = ("expert", "expert_split", "reward", "config", "discount", "frames")  # /feedback's
+OPTION_FIELDS = tuple(EpisodeOptionsIn.model_fields)  # passed on to /feedback as they are
 
 
-class EpisodeIn(StrictIn):
+class EpisodeIn(EpisodeOptionsIn):
     """How to start an episode: a named task, or a random one of `split` (all tasks when None)."""
 
     env: Name = "phyre"
@@ -43,12 +42,6 @@ class EpisodeIn(StrictIn):
     resume: bool = False
     max_attempts: Annotated[int, Field(ge=1, le=MAX_ATTEMPTS)] = DEFAULT_MAX_ATTEMPTS
     tool: Name | None = None
-    expert: Expert | None = None
-    expert_split: ExpertSplit | None = None
-    reward: Reward | None = None
-    config: RewardConfigIn | None = None
-    discount: Annotated[float, Field(gt=0, le=1)] = DEFAULT_DISCOUNT
-    frames: bool = True
 
 
 def _raise(error: ItemError) -> None:

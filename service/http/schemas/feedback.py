@@ -45,7 +45,19 @@ class AttemptIn(StrictIn):
         return self
 
 
-class FeedbackItemIn(StrictIn):
+class EpisodeOptionsIn(StrictIn):
+    """How an episode's attempts are scored and shown: shared by `/feedback` items and the stateful
+    episodes of the protocol adapters (`service.http.episodes`), which pass them on to `/feedback`."""
+
+    expert: Expert | None = None
+    expert_split: ExpertSplit | None = None
+    reward: Reward | None = None
+    config: RewardConfigIn | None = None
+    discount: Annotated[float, Field(gt=0, le=1)] = DEFAULT_DISCOUNT
+    frames: bool = True
+
+
+class FeedbackItemIn(EpisodeOptionsIn):
     """An episode so far: its task, its attempts in order; the last attempt is fed back."""
 
     model_config = ConfigDict(json_schema_extra={"examples": [FEEDBACK_EXAMPLE]})
@@ -53,12 +65,6 @@ class FeedbackItemIn(StrictIn):
     env: Name = "phyre"
     task_id: TaskId
     attempts: Annotated[list[AttemptIn], Field(min_length=1, max_length=MAX_ATTEMPTS)]
-    expert: Expert | None = None
-    expert_split: ExpertSplit | None = None
-    reward: Reward | None = None
-    config: RewardConfigIn | None = None
-    discount: Annotated[float, Field(gt=0, le=1)] = DEFAULT_DISCOUNT
-    frames: bool = True
 
 
 class KeyFrameOut(BaseModel):
