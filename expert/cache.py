@@ -11,10 +11,11 @@ from __future__ import annotations
 
 import json
 import os
-from collections.abc import Sequence
-from concurrent.futures import FIRST_COMPLETED, Executor, ProcessPoolExecutor, wait
+from collections.abc import Callable, Iterable, Sequence
+from concurrent.futures import FIRST_COMPLETED, Executor, Future, ProcessPoolExecutor, wait
 from dataclasses import dataclass
 from functools import cache
+from typing import Any
 from pathlib import Path
 
 import numpy as np
@@ -215,24 +216,37 @@ def build(cache_dir: Path = DEFAULT_CACHE_DIR, actions_per_task: int = 256, jobs
                                     indent=2) + "\n")
     np.save(cache_dir / "actions.npy", action_set())
     todo = pending_shards(cache_dir, actions_per_task, tasks_per_shard, actions_per_block, max_shards)
-    written = 0
     bar = tqdm(total=len(todo) * tasks_per_shard * actions_per_block, unit="rollout", disable=not progress,
                desc="expert cache", smoothing=0.05)
+
+    def save(key: ShardKey, block: np.ndarray) -> None:
+        _save_atomic(cache_dir / key.name, block)
+        bar.update(block.size)
+
     with executor or ProcessPoolExecutor(max_workers=max(1, jobs)) as pool:
-        queue = list(todo)
-        running: dict = {}
-        while queue or running:
-            while queue and len(running) < 2 * max(1, jobs):
-                key = queue.pop(0)
-                running[pool.submit(simulate_block, *shard_inputs(key))] = key
-            done, _ = wait(running, return_when=FIRST_COMPLETED)
-            for future in done:
-                key = running.pop(future)
-                block = future.result()
-                _save_atomic(cache_dir / key.name, block)
-                written += 1
-                bar.update(block.size)
+        written = run_shards(pool, todo, lambda key: pool.submit(simulate_block, *shard_inputs(key)), save, jobs)
     bar.close()
+    return written
+
+
+def run_shards(pool: Executor, todo: Iterable[Any], submit: Callable[[Any], Future | None],
+               save: Callable[[Any, Any], None], jobs: int) -> int:
+    """Submit each shard of `todo` (`submit` returns its future, or None to skip it), at most 2 x `jobs`
+    in flight so the queue never holds every shard's inputs, and `save(shard, result)` each as it lands,
+    in the order they finish. Returns the shards saved. Every cache builder (uniform, targeted, near)."""
+    queue, running, written = list(todo), {}, 0
+    while queue or running:
+        while queue and len(running) < 2 * max(1, jobs):
+            shard = queue.pop(0)
+            future = submit(shard)
+            if future is not None:
+                running[future] = shard
+        if not running:
+            continue
+        done, _ = wait(running, return_when=FIRST_COMPLETED)
+        for future in done:
+            save(running.pop(future), future.result())
+            written += 1
     return written
 
 

@@ -13,15 +13,16 @@ reweighted; which action is simulated never depends on its own outcome.
 
 from __future__ import annotations
 
-from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from tqdm import tqdm
 
-from expert.cache import (DEFAULT_CACHE_DIR, SOLVED, TASKS_PER_SHARD, UNKNOWN, claim, load, same_engine, save_shard,
-                          statuses_of)
+from expert.cache import (DEFAULT_CACHE_DIR, SOLVED, TASKS_PER_SHARD, UNKNOWN, claim, load, run_shards,
+                          same_engine, save_shard, statuses_of)
 from expert.engine import engine_tag
 from sim.phyre.tasks import all_task_ids
 
@@ -106,23 +107,19 @@ def build(cache_dir: Path = DEFAULT_CACHE_DIR, per_task: int = 64, jobs: int = 1
     centres = solving_actions(cache_dir, task_ids)
     blocks = sorted({r // TASKS_PER_SHARD for r in centres}, key=lambda b: (b % 4, b))
     todo = [b for b in blocks if not shard_path(cache_dir, round_, b).exists()]
-    written = 0
     bar = tqdm(total=len(todo), unit="shard", disable=not progress, desc="near-solution cache")
+
+    def submit(b: int) -> Any:
+        rows = np.array([r for r in range(b * TASKS_PER_SHARD, (b + 1) * TASKS_PER_SHARD) if r in centres])
+        return pool.submit(_shard, tuple(ids[r] for r in rows), rows, [centres[int(r)] for r in rows],
+                           per_task, round_, tuple(sigmas), balanced)
+
+    def save(b: int, arrays: dict[str, np.ndarray]) -> None:
+        save_shard(shard_path(cache_dir, round_, b), arrays, tag)
+        bar.update(1)
+
     with ProcessPoolExecutor(max_workers=max(1, jobs)) as pool:
-        queue, running = list(todo), {}
-        while queue or running:
-            while queue and len(running) < 2 * max(1, jobs):
-                b = queue.pop(0)
-                rows = np.array([r for r in range(b * TASKS_PER_SHARD, (b + 1) * TASKS_PER_SHARD) if r in centres])
-                fut = pool.submit(_shard, tuple(ids[r] for r in rows), rows, [centres[int(r)] for r in rows],
-                                  per_task, round_, tuple(sigmas), balanced)
-                running[fut] = b
-            done, _ = wait(running, return_when=FIRST_COMPLETED)
-            for fut in done:
-                b = running.pop(fut)
-                save_shard(shard_path(cache_dir, round_, b), fut.result(), tag)
-                written += 1
-                bar.update(1)
+        written = run_shards(pool, todo, submit, save, jobs)
     bar.close()
     return written
 

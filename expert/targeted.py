@@ -12,14 +12,16 @@ reweighted. Which actions get simulated never depends on their own outcome.
 
 from __future__ import annotations
 
-from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import torch
 from tqdm import tqdm
 
-from expert.cache import DEFAULT_CACHE_DIR, TASKS_PER_SHARD, action_set, claim, save_shard, simulate_block
+from expert.cache import (DEFAULT_CACHE_DIR, TASKS_PER_SHARD, action_set, claim, run_shards, save_shard,
+                          simulate_block)
 from expert.engine import engine_tag
 from expert.validity import valid_mask
 from sim.phyre.tasks import all_task_ids, load_scene
@@ -98,29 +100,24 @@ def build(weights: Path, cache_dir: Path = DEFAULT_CACHE_DIR, per_task: int = 32
     per_template = 4  # strided like the uniform shards: a partial round covers every template
     order = sorted(range(blocks), key=lambda t: (t % per_template, t))
     todo = [b for b in (order[::-1] if reverse else order) if not shard_path(cache_dir, round_, b).exists()]
-    written = 0
     bar = tqdm(total=len(todo), unit="shard", disable=not progress, desc="targeted cache")
+
+    def submit(b: int) -> Any:
+        if shard_path(cache_dir, round_, b).exists():  # done by a process filling the other way
+            return None
+        rows = np.arange(b * TASKS_PER_SHARD, min((b + 1) * TASKS_PER_SHARD, len(ids)))
+        if keep is not None:
+            rows = rows[[ids[r] in keep for r in rows]]
+            if not len(rows):
+                return None
+        return pool.submit(_shard, tuple(ids[r] for r in rows), rows, str(weights), per_task, candidates,
+                           round_, [known.get(int(r)) for r in rows] if away > 0 else None, away)
+
+    def save(b: int, arrays: dict[str, np.ndarray]) -> None:
+        save_shard(shard_path(cache_dir, round_, b), arrays, tag)
+        bar.update(1)
+
     with ProcessPoolExecutor(max_workers=max(1, jobs)) as pool:
-        queue = list(todo)
-        running: dict = {}
-        while queue or running:
-            while queue and len(running) < 2 * max(1, jobs):
-                b = queue.pop(0)
-                if shard_path(cache_dir, round_, b).exists():  # done by a process filling the other way
-                    continue
-                rows = np.arange(b * TASKS_PER_SHARD, min((b + 1) * TASKS_PER_SHARD, len(ids)))
-                if keep is not None:
-                    rows = rows[[ids[r] in keep for r in rows]]
-                    if not len(rows):
-                        continue
-                fut = pool.submit(_shard, tuple(ids[r] for r in rows), rows, str(weights), per_task, candidates,
-                                  round_, [known.get(int(r)) for r in rows] if away > 0 else None, away)
-                running[fut] = b
-            done, _ = wait(running, return_when=FIRST_COMPLETED)
-            for fut in done:
-                b = running.pop(fut)
-                save_shard(shard_path(cache_dir, round_, b), fut.result(), tag)
-                written += 1
-                bar.update(1)
+        written = run_shards(pool, todo, submit, save, jobs)
     bar.close()
     return written
